@@ -25,6 +25,10 @@ Simulation (all choices are module constants below):
   in series (1 / (1 / k_foot + 1 / k_ground)) and adds the dampings, which is the kinematic
   backend's leg-and-ground spring. Friction multiplies: the foot's is 1, so a contact has the
   ground material's coefficient.
+- Creep: the feet have a friction anchor (Bullet's positional friction correction). Without it
+  a standing foot creeps under sideways load (most when a neighbour's probe unloads it), and
+  the body drifted 25 mm behind where the walk believes it is over one experiment-a crossing,
+  enough to move a foothold off the spot its probe tested; with it, about 5 mm.
 - Start: the robot is placed standing at the commanded body pose with the commanded joint
   angles (the feet then touch z = 0), and the pose is held for `SETTLE_TIME` of physics before
   the clock starts at 0.
@@ -54,6 +58,11 @@ origin more than `FALL_DROP` below its height when the clock started, or any par
 carrying more than `PIT_LOAD` on something below z = -`PIT_DEPTH`, deeper than the panels and
 tiles reach: the pit floor or a fallen tile.
 
+Snapshots (probe dataset generation): `snapshot()` saves the simulation in memory (PyBullet's
+`saveState` and the backend's Python-side state), `restore(snap)` goes back to it, a released
+tile held again; `set_region_material(i, material)` swaps a region's contact numbers and
+strength in place. One world posed once can then be probed again and again from the same state.
+
 Readings: `sense()` returns the joint positions at the end of the period and the motor torques
 (`getJointState` index 3) averaged over the period's physics steps (a servo's current reading
 is filtered too; it also evens out PGS noise). `truth().foot_loads` is each leg's vertical
@@ -64,14 +73,18 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import importlib
 import itertools
 import math
 import os
 import sys
 import tempfile
+from copy import deepcopy
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -170,6 +183,33 @@ PIT_LOAD = 1.0
 
 # Collision groups: panels and tiles never touch each other (a released tile drops freely).
 _ROBOT, _PANEL, _TILE, _FLOOR = 1, 2, 4, 8
+
+#: The backend's Python-side state that changes as the simulation runs: what `snapshot`
+#: keeps beside PyBullet's own state and `restore` puts back.
+_SNAPSHOT_ATTRS = (
+    "testbed",
+    "_steps",
+    "events",
+    "fell",
+    "collapsed",
+    "_over",
+    "_commanded_feet",
+    "_previous_feet",
+    "_q",
+    "_tau_sum",
+    "_load_sum",
+    "_samples",
+    "_pit_load",
+)
+
+
+@dataclass(frozen=True)
+class SimSnapshot:
+    """A saved simulation (`PyBulletBackend.snapshot`): PyBullet's in-memory state id and the
+    backend's own state (`_SNAPSHOT_ATTRS`, copied)."""
+
+    state_id: int
+    state: dict[str, Any]
 
 
 class PyBulletBackend:
@@ -281,25 +321,26 @@ class PyBulletBackend:
         self.tiles: list[int] = [self._tile(r) for r in tb.regions]
         self.holds: list[int | None] = []
         for region, uid in zip(tb.regions, self.tiles, strict=True):
-            if not region.collapsible:
-                self.holds.append(None)
-                continue
-            cid = pb.createConstraint(
-                uid,
-                -1,
-                -1,
-                -1,
-                pb.JOINT_FIXED,
-                [0.0, 0.0, 0.0],
-                [0.0, 0.0, 0.0],
-                [region.x, region.y, -PANEL_THICKNESS / 2],
-                physicsClientId=self.client,
-            )
-            pb.changeConstraint(cid, maxForce=TILE_HOLD_FORCE, physicsClientId=self.client)
-            self.holds.append(cid)
+            self.holds.append(self._hold(region, uid) if region.collapsible else None)
         self.collapsed = np.zeros(len(tb.regions), dtype=bool)
         self._over = np.zeros(len(tb.regions), dtype=int)
         self._tile_weight = TILE_MASS * self.desc.gravity
+
+    def _hold(self, region: Region, uid: int) -> int:
+        """The JOINT_FIXED constraint holding tile `uid` in its hole; its id."""
+        cid = pb.createConstraint(
+            uid,
+            -1,
+            -1,
+            -1,
+            pb.JOINT_FIXED,
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [region.x, region.y, -PANEL_THICKNESS / 2],
+            physicsClientId=self.client,
+        )
+        pb.changeConstraint(cid, maxForce=TILE_HOLD_FORCE, physicsClientId=self.client)
+        return cid
 
     def _tile(self, region: Region) -> int:
         c = self.client
@@ -348,6 +389,7 @@ class PyBulletBackend:
             for j in (*ids, self.foot_ids[i]):
                 self._leg_of_link[j] = i
         self._effort = [j.effort for leg in self.desc.legs for j in leg.joints]
+        self._limp = [False] * len(self._all_joints)
         self._velocity = [j.velocity for leg in self.desc.legs for j in leg.joints]
         for link in range(-1, pb.getNumJoints(rid, physicsClientId=c)):
             pb.setCollisionFilterGroupMask(
@@ -362,6 +404,7 @@ class PyBulletBackend:
                 foot,
                 contactStiffness=self.desc.stance.leg_stiffness,
                 contactDamping=FOOT_DAMPING,
+                frictionAnchor=1,
                 physicsClientId=c,
             )
         flat = np.concatenate([np.asarray(qi, dtype=float) for qi in q])
@@ -373,8 +416,8 @@ class PyBulletBackend:
     def command(self, q: list[np.ndarray], body: Pose) -> None:
         c, rid = self.client, self.robot_id
         flat = np.concatenate([np.asarray(qi, dtype=float) for qi in q]).tolist()
-        for j, target, force, vmax in zip(
-            self._all_joints, flat, self._effort, self._velocity, strict=True
+        for j, target, force, vmax, limp in zip(
+            self._all_joints, flat, self._effort, self._velocity, self._limp, strict=True
         ):
             pb.setJointMotorControl2(
                 rid,
@@ -382,7 +425,7 @@ class PyBulletBackend:
                 pb.POSITION_CONTROL,
                 targetPosition=target,
                 targetVelocity=0.0,
-                force=force,
+                force=0.0 if limp else force,
                 maxVelocity=vmax,
                 positionGain=POSITION_GAIN,
                 velocityGain=VELOCITY_GAIN,
@@ -394,6 +437,17 @@ class PyBulletBackend:
         previous = self._commanded_feet
         self._previous_feet = feet if previous is None else previous
         self._commanded_feet = feet
+
+    def set_limp(self, limp: list[bool]) -> None:
+        """Switch joint motors off (True) or on, flat in leg order, from the next `command` on.
+
+        A limp joint's motor has force 0: the joint swings freely, as a servo with its torque
+        off does (the servo emulator's physics mode uses it for torque off, shutdown and the
+        bus watchdog). Every motor is on after `start`.
+        """
+        if len(limp) != len(self._all_joints):
+            raise ValueError(f"set_limp: {len(self._all_joints)} joints, got {len(limp)} flags")
+        self._limp = [bool(x) for x in limp]
 
     def step(self) -> None:
         self._reset_period()
@@ -476,6 +530,76 @@ class PyBulletBackend:
         elif pos[2] < self._start_z - FALL_DROP:
             drop = self._start_z - pos[2]
             self.fell = f"body dropped {100 * drop:.1f} cm (t={t:.2f} s)"
+
+    # -- snapshots and region materials (probe dataset generation) -----------------------------
+
+    def snapshot(self) -> SimSnapshot:
+        """The whole simulation as it is now, to go back to with `restore`.
+
+        PyBullet's own state (`saveState`: every body's pose and velocity, joint states and
+        the contact cache) and the backend's Python-side state: the clock, the tile latches
+        and their over-strength counters, the collapse events, a fall, the commanded feet
+        (the probing test) and the period's torque and load sums. Joint motor targets are not
+        saved: the next `command` sets them all, as every control period does.
+        """
+        c = self._require_client()
+        state = {k: deepcopy(getattr(self, k)) for k in _SNAPSHOT_ATTRS}
+        return SimSnapshot(pb.saveState(physicsClientId=c), state)
+
+    def restore(self, snap: SimSnapshot) -> None:
+        """Go back to `snap` (taken by `snapshot` on this backend, same bodies since).
+
+        Every collapsible tile is held by a new constraint: a released tile's was removed
+        (constraints are not part of PyBullet's saved state), and a re-made one is solved
+        after the joint motors where the original was solved before them, which moves a
+        release by a physics step or so; remaking every hold on every restore makes the
+        order the same each time, so the same commands after `restore(snap)` give
+        bit-identical results whatever ran in between. (The first steps after a restore
+        therefore differ slightly from the un-restored world's when a held tile is loaded;
+        a non-collapsible tile has no constraint and no such difference.) The testbed (region
+        materials) goes back to the snapshot's as well.
+        """
+        c = self._require_client()
+        pb.restoreState(snap.state_id, physicsClientId=c)
+        for k, v in snap.state.items():
+            setattr(self, k, deepcopy(v))
+        live = {
+            pb.getConstraintUniqueId(k, physicsClientId=c)
+            for k in range(pb.getNumConstraints(physicsClientId=c))
+        }
+        for r, region in enumerate(self.testbed.regions):
+            hold = self.holds[r]
+            if hold is not None:
+                if hold in live:
+                    pb.removeConstraint(hold, physicsClientId=c)
+                self.holds[r] = self._hold(region, self.tiles[r])
+            self._material(self.tiles[r], region.material)
+
+    def set_region_material(self, index: int, material: Material) -> None:
+        """Give region `index` another material: its tile's contact stiffness, damping and
+        friction, and (for a collapsible one) the strength at which it is released.
+
+        Used between probes of one posed world (dataset generation): only the material's
+        numbers change, not the kind of tile, so a collapsible region takes only a collapsible
+        material and a fixed one only a non-collapsible one (ValueError otherwise).
+        """
+        region = self.testbed.regions[index]
+        if material.collapsible != region.collapsible:
+            kind = "collapsible" if region.collapsible else "non-collapsible"
+            raise ValueError(
+                f"region {index} ({region.name}) is {kind}; {material.name!r} is not: "
+                "a tile cannot change kind after the world is built"
+            )
+        new = dataclasses.replace(region, material=material, strength=material.strength)
+        regions = list(self.testbed.regions)
+        regions[index] = new
+        self.testbed = dataclasses.replace(self.testbed, regions=tuple(regions))
+        self._material(self.tiles[index], material)
+
+    def _require_client(self) -> int:
+        if self.client is None:
+            raise RuntimeError("PyBulletBackend: not started, or already closed")
+        return self.client
 
     # -- readings ----------------------------------------------------------------------------
 

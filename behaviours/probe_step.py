@@ -5,18 +5,26 @@ XML: `<ProbeStep leg="{swing_leg}" foothold="primary"/>`
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Any
 
 import numpy as np
 from py_trees.common import Status
 
 from bt_probe import blackboard_schema as bb
+from bt_probe import collapse_svm
 from bt_probe.force_model import max_load
 from bt_probe.geometry import favourable_point, stability_margin, support_polygon
 from bt_probe.ports import Port
 from bt_probe.probe_profile import ProbeProfile, ThresholdDetector
 
 from .base import Task, WalkBehaviour
+
+
+@cache
+def _shipped_svm() -> collapse_svm.SVMDetector:
+    """The shipped SVM, loaded once per process (every ProbeStep of a tree shares it)."""
+    return collapse_svm.load()
 
 
 class ProbeStep(WalkBehaviour):
@@ -32,8 +40,9 @@ class ProbeStep(WalkBehaviour):
 
     SUCCESS: the foothold held; the leg stands on it and the largest probing force becomes
     that foothold's force limit. FAILURE: it collapsed; the foot is lifted clear and the
-    robot stands stable on the other legs. The decision rule is pluggable:
-    `setup(detector=...)` takes any object with `decide(ProbeProfile) -> Decision`.
+    robot stands stable on the other legs. The decision rule is the `detector` port (the
+    shipped SVM by default, or the threshold rule); `setup(detector=...)` overrides it with any
+    object that has `decide(ProbeProfile) -> Decision` (tests, dataset generation).
     """
 
     PORTS = (
@@ -46,13 +55,34 @@ class ProbeStep(WalkBehaviour):
             "which foothold to probe: the primary one, or the alternative behind it",
             choices=("primary", "alternative"),
         ),
+        Port(
+            "detector",
+            "input",
+            str,
+            "svm",
+            "how a collapse is decided: the shipped SVM, or the paper's threshold rule",
+            choices=("svm", "threshold"),
+        ),
     )
     READS = (bb.FOOTHOLDS,)
     WRITES = (bb.FOOTHOLDS, bb.PROBES, bb.STEPS)
 
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
-        self.detector = kwargs.get("detector") or ThresholdDetector()
+        self.given_detector = kwargs.get("detector")
+        if self.given_detector is None and self.ports.bindings["detector"].literal != "threshold":
+            # Load the model now, not at the first probe's decision: on a robot the bus must
+            # not fall quiet for the second that loading takes (the servos' watchdog).
+            _shipped_svm()
+
+    @property
+    def detector(self) -> Any:
+        """The detector deciding this probe: the one handed to setup, else the port's."""
+        if self.given_detector is not None:
+            return self.given_detector
+        if self.port("detector") == "threshold":
+            return ThresholdDetector()
+        return _shipped_svm()
 
     def target(self, leg: str) -> np.ndarray:
         """The probe point (world xy) for this leg and foothold choice."""
@@ -111,6 +141,34 @@ class ProbeStep(WalkBehaviour):
                 return contact_z
             t_last = r.time
 
+    def _record(
+        self,
+        leg: str,
+        xy: np.ndarray,
+        t_start: float,
+        t_end: float,
+        f_target: float,
+        decision: Any,
+        outcome: str,
+    ) -> dict:
+        """One probe as it goes into the run record (bb.PROBES)."""
+        r = self._r()
+        return {
+            "leg": leg,
+            "foothold": self.port("foothold"),
+            "x": round(float(xy[0]), 4),
+            "y": round(float(xy[1]), 4),
+            "t_start": round(t_start, 4),
+            "t_end": round(t_end, 4),
+            "target_force_n": round(f_target, 3),
+            "features": [round(float(v), 5) + 0.0 for v in decision.features] if decision else [],
+            "collapsed": bool(decision and decision.collapsed),
+            "outcome": outcome,
+            "probability": decision.probability if decision else None,
+            "detector": decision.detector if decision else None,
+            "com_to_probe_m": round(float(np.linalg.norm(r.body.xy - xy)), 4),
+        }
+
     def run(self) -> Task:
         r = self._r()
         m = r.desc.motion
@@ -138,8 +196,17 @@ class ProbeStep(WalkBehaviour):
             self.feedback_message = f"{leg}: the other legs cannot hold the robot"
             return Status.FAILURE
 
-        # 3. foot over the probe point
+        # 3. foot over the probe point, if the leg can reach it and push to the probe depth
         above = probe_point + np.array([0.0, 0.0, m.probe_clearance])
+        bottom = probe_point - np.array([0.0, 0.0, m.probe_depth])
+        if not (r.reachable(i, above) and r.reachable(i, bottom)):
+            self.feedback_message = (
+                f"{leg}: probe point ({target_xy[0]:.3f}, {target_xy[1]:.3f}) out of reach"
+            )
+            self.blackboard.get(bb.PROBES).append(
+                self._record(leg, target_xy, r.time, r.time, 0.0, None, "unreachable")
+            )
+            return Status.FAILURE
         yield from self.swing(i, above)
 
         # 4. push, hold, decide
@@ -150,23 +217,19 @@ class ProbeStep(WalkBehaviour):
         yield from self.push(i, probe_point, f_target, profile)
         decision = self.detector.decide(profile)
         fmax = profile.max_force
-        record = {
-            "leg": leg,
-            "foothold": self.port("foothold"),
-            "x": round(float(target_xy[0]), 4),
-            "y": round(float(target_xy[1]), 4),
-            "t_start": round(profile.time[0], 4) if profile.time else round(r.time, 4),
-            "t_end": round(r.time, 4),
-            "target_force_n": round(f_target, 3),
-            "features": [round(float(v), 5) + 0.0 for v in decision.features],
-            "collapsed": decision.collapsed,
-            "probability": decision.probability,
-            "detector": decision.detector,
-            "com_to_probe_m": round(float(np.linalg.norm(r.body.xy - target_xy)), 4),
-        }
+        # A push that stopped well short of its target (it levelled off: the leg or the body
+        # gave out first) has not tested the foothold for the load it would carry.
+        short = not decision.collapsed and fmax < m.probe_min_fraction * f_target
+        outcome = "collapsed" if decision.collapsed else "untested" if short else "held"
+        t0 = profile.time[0] if profile.time else r.time
+        record = self._record(leg, target_xy, t0, r.time, f_target, decision, outcome)
         self.blackboard.get(bb.PROBES).append(record)
         ledger = self.ledger
-        if decision.collapsed:
+        if outcome != "held":
+            if short:
+                self.feedback_message = (
+                    f"{leg}: the push levelled off at {fmax:.1f} N of {f_target:.1f} N: untested"
+                )
             ledger.record_probe(leg, target_xy, collapsed=True, force=fmax)
             yield from self.move_foot(i, np.array([r.feet[i].copy(), above]))
             return Status.FAILURE

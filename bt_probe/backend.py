@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from bt_probe.errors import RunError
 from bt_probe.pose import Pose
 
 if TYPE_CHECKING:
@@ -47,6 +48,59 @@ class Truth:
     fell: str | None = None
     collapses: list[CollapseEvent] = field(default_factory=list)
     foot_loads: np.ndarray | None = None
+
+
+class BackendFault(RunError):  # noqa: N818 - a fault of the robot, named in the issue
+    """The robot stopped being safe to drive: a servo fault, a lost port, a missing servo.
+
+    Raised by a hardware backend from `start` or `step`; the runner then calls `safe_stop`,
+    ends the run with outcome "fault" and keeps the record. Its text is one line naming the
+    servo, e.g. "servo 23 (ML femur): hardware error: overload" (or "servo bus: ..." for a
+    fault of the bus itself), so a person can go straight to the joint.
+
+    Attributes:
+        fault: what went wrong, without the servo prefix.
+        servo_id: the servo's bus ID, None for a fault of the whole bus.
+        leg: the servo's leg name (None when unknown).
+        joint: the servo's joint name (None when unknown).
+        time: the backend clock (s) when the fault was found, None before the clock started.
+        cycle: the bus cycle (0-based count of `step` calls) that found it, None at start-up.
+    """
+
+    def __init__(
+        self,
+        fault: str,
+        servo_id: int | None = None,
+        leg: str | None = None,
+        joint: str | None = None,
+        time: float | None = None,
+        cycle: int | None = None,
+    ) -> None:
+        self.fault = fault
+        self.servo_id = servo_id
+        self.leg = leg
+        self.joint = joint
+        self.time = time
+        self.cycle = cycle
+        super().__init__(self.__str__())
+
+    def __str__(self) -> str:
+        if self.servo_id is None:
+            return f"servo bus: {self.fault}"
+        where = " ".join(x for x in (self.leg, self.joint) if x)
+        label = f"servo {self.servo_id} ({where})" if where else f"servo {self.servo_id}"
+        return f"{label}: {self.fault}"
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready fields, for a run's record."""
+        return {
+            "servo_id": self.servo_id,
+            "leg": self.leg,
+            "joint": self.joint,
+            "fault": self.fault,
+            "time_s": None if self.time is None else round(self.time, 4),
+            "cycle": self.cycle,
+        }
 
 
 class Backend(Protocol):

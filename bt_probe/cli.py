@@ -32,7 +32,34 @@ def build_parser() -> argparse.ArgumentParser:
         default="probe_walk",
         help="walk tree: probe_walk (default), plain_walk or probe_all_legs",
     )
-    run.add_argument("--backend", default="kinematic", help="kinematic (default)")
+    run.add_argument(
+        "--backend", default="kinematic", help="kinematic (default), pybullet or servo"
+    )
+    run.add_argument(
+        "--port", default=None, help="servo backend: the bus's serial port, e.g. /dev/ttyUSB0"
+    )
+    run.add_argument(
+        "--baud", type=int, default=1_000_000, help="servo backend: baud rate (default 1000000)"
+    )
+    run.add_argument(
+        "--bus-margin-ms",
+        type=float,
+        default=10.0,
+        help="servo backend: ms allowed beyond an exchange's wire time before it times out "
+        "(default 10; 50-100 against the physics emulator on a busy machine)",
+    )
+    run.add_argument(
+        "--bus-watchdog-ms",
+        type=float,
+        default=100.0,
+        help="servo backend: the servos drop torque when the bus is quiet this long "
+        "(default 100; 20-2540)",
+    )
+    run.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="servo backend: report every servo, write nothing, do not walk",
+    )
     run.add_argument("--robot", default="hexapod", help="robot description: name or path")
     run.add_argument("--testbed", default="experiment-a", help="testbed: name or path")
     run.add_argument("--seed", type=int, default=0, help="random seed (recorded in the result)")
@@ -120,10 +147,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from bt_probe.errors import RunError
     from bt_probe.result import prepare_out_dir, write_run
-    from bt_probe.runner import RunSpec, run, summary_line
+    from bt_probe.runner import RunSpec, dry_run, run, summary_line
 
-    prepare_out_dir(args.out)
+    if args.backend == "servo" and not args.port:
+        raise RunError("--backend servo needs --port (the servos' serial port, e.g. /dev/ttyUSB0)")
+    if args.backend != "servo" and (args.port or args.dry_run):
+        raise RunError(f"--{'port' if args.port else 'dry-run'} is for --backend servo")
+    if not args.dry_run:
+        prepare_out_dir(args.out)
     spec = RunSpec(
         tree=args.tree,
         robot=args.robot,
@@ -133,7 +166,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         max_time=args.max_time,
         gait=args.gait,
         stance=args.stance,
+        port=args.port,
+        baud=args.baud,
+        dry_run=args.dry_run,
+        bus_margin=args.bus_margin_ms / 1000.0,
+        bus_watchdog=args.bus_watchdog_ms / 1000.0,
     )
+    if args.dry_run:
+        ready, report = dry_run(spec)
+        print(report)
+        return 0 if ready else 1
     result, record = run(spec, progress=args.progress)
     ticks = record.pop("ticks")
     path = write_run(
@@ -143,6 +185,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
     print(summary_line(result, record, path))
+    fault = record.get("backend_fault")
+    if fault:  # the robot stopped on a fault (or Ctrl-C): say so where errors go
+        print(f"bt-probe: fault: {record['reason']}", file=sys.stderr)
+        return 130 if record["reason"].startswith("interrupted") else 1
     return 0
 
 

@@ -24,10 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import py_trees
-from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
 from bt_probe import runner
 from bt_probe.errors import RunError
 from bt_probe.gait import initial_stance, leaders
@@ -288,43 +285,15 @@ def _round(v: float | None, nd: int) -> float | None:
 
 
 def force_estimate_check(spec: RunSpec) -> dict[str, Any]:
-    """Walk `spec` once, comparing the estimated foot loads with the backend's contact loads.
-
-    The walk is the runner's control cycle (tick, apply, step and sense) with its end
-    conditions (the tree's status, a fall, the time limit), set up by `runner.prepare`; the
-    runner's alert and margin bookkeeping is left out, so the walk itself is the same as
-    `runner.run(spec)`'s (deterministic backends: the same outcome at the same time).
-    """
-    walk = runner.prepare(spec)
-    desc = walk.desc
+    """Walk `spec` once, comparing the estimated foot loads with the backend's contact loads
+    after every control period (the runner's own walk, watched through `on_tick`)."""
+    desc = load_robot(spec.robot)
     errors = LoadErrors(desc.leg_names, desc.weight)
-    outcome = "timeout"
-    try:
-        while True:
-            walk.tree.tick()
-            walk.robot.apply()
-            walk.robot.step()
-            errors(walk)
-            truth = walk.backend.truth()
-            status = walk.tree.root.status
-            if truth is not None and truth.fell:
-                outcome = "fell"
-            elif status == Status.SUCCESS:
-                outcome = "crossed"
-            elif status == Status.FAILURE:
-                stopped = py_trees.blackboard.Blackboard.get(bb.OUTCOME) == "stopped"
-                outcome = "stopped" if stopped else "fault"
-            elif walk.robot.time < spec.max_time:
-                continue
-            break
-    finally:
-        walk.tree.interrupt()
-        walk.backend.close()
-    probes = py_trees.blackboard.Blackboard.get(bb.PROBES)
+    result, record = runner.run(spec, progress=False, on_tick=errors)
     return {
-        "outcome": outcome,
-        "sim_time_s": round(walk.robot.time, 4),
-        **errors.summary(probes),
+        "outcome": result.outcome,
+        "sim_time_s": result.sim_time_s,
+        **errors.summary(record["probes"]),
     }
 
 

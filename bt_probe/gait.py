@@ -2,7 +2,9 @@
 
 The walk moves one leg at a time in a fixed sequence (Sec. V): forward BR-MR-FR-BL-ML-FL or
 backward FR-MR-BR-FL-ML-BL. On each side the legs line up on one track; the front leg leads,
-the middle and back legs follow onto footholds the leader tested.
+the middle and back legs follow onto footholds the leader tested. `start_pose` is the whole
+start of a walk (body, feet and joint angles), for anything that must stand the robot where the
+walk will assume it stands.
 """
 
 from __future__ import annotations
@@ -11,7 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bt_probe.errors import RunError
+from bt_probe.kinematics import LegKinematics
+from bt_probe.pose import Pose
 from bt_probe.robot_model import RobotDescription
+from bt_probe.testbed import Testbed
 
 
 @dataclass(frozen=True)
@@ -78,3 +84,65 @@ def initial_stance(
     normal = np.array([-np.sin(yaw), np.cos(yaw)])
     track = np.array([leg.track_y for leg in robot.legs])
     return body_xy + along[:, None] * heading + track[:, None] * normal
+
+
+@dataclass(frozen=True)
+class StartPose:
+    """Where a walk starts: the body pose, the feet (world, n x 3, on z = 0) and the joints."""
+
+    body: Pose
+    feet: np.ndarray
+    q: list[np.ndarray]
+
+
+def start_pose(
+    desc: RobotDescription,
+    testbed: Testbed,
+    gait: str | None = None,
+    stance: str | None = None,
+    start_offset: tuple[float, float] = (0.0, 0.0),
+) -> StartPose:
+    """The pose a walk on `testbed` starts from, as `runner.prepare` and `Robot.start` make it.
+
+    Body at the testbed's start (shifted by `start_offset`, m) at the stance height; feet in
+    `gait.initial_stance` for the direction `gait` and the stance `stance` (the robot's
+    defaults when None); joints by IK started cold, as `Robot.start` solves them. A process
+    that simulates the robot outside the walk (the servo emulator's physics mode) spawns it
+    here, so the walk's first command holds the pose the robot already stands in. Raises
+    RunError when a foot would stand off the platform (the runner's own check).
+    """
+    from bt_probe.robot import IK_SOLVE_TOLERANCE  # here: the facade (and scipy) load lazily
+
+    direction = gait or desc.gait.default
+    kind = stance or desc.gait.stance
+    dx, dy = start_offset
+    body = Pose(
+        testbed.start_x + dx, testbed.start_y + dy, desc.stance.body_height, testbed.start_yaw
+    )
+    feet_xy = initial_stance(desc, body.xy, body.yaw, direction, kind)
+    off = ~testbed.on_platform(feet_xy)
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise RunError(
+            f"{testbed.source}: start: the robot's {desc.legs[i].name} foot would stand off the "
+            f"platform at x={feet_xy[i, 0]:.3f} y={feet_xy[i, 1]:.3f}; move start"
+        )
+    feet = np.column_stack([feet_xy, np.zeros(len(desc.legs))])
+    targets = body.to_body(feet)
+    # Exactly Robot.start's cold solve (no levelling yet at the start): same guess, same tolerance.
+    q = [
+        LegKinematics(leg).ik(targets[i], None, tol=IK_SOLVE_TOLERANCE).q
+        for i, leg in enumerate(desc.legs)
+    ]
+    return StartPose(body, feet, q)
+
+
+def start_joint_angles(
+    desc: RobotDescription,
+    testbed: Testbed,
+    gait: str | None = None,
+    stance: str | None = None,
+    start_offset: tuple[float, float] = (0.0, 0.0),
+) -> list[np.ndarray]:
+    """The joint angles (rad, one array per leg) a walk starts from: `start_pose(...).q`."""
+    return start_pose(desc, testbed, gait, stance, start_offset).q

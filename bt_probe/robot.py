@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from bt_probe.backend import Backend, Sensing
+from bt_probe.force_model import predicted_forces
 from bt_probe.kinematics import LegKinematics, workspace_radius
 from bt_probe.pose import Pose
 from bt_probe.robot_model import RobotDescription
@@ -40,6 +41,8 @@ class Robot:
         self.loads = np.zeros(self.n)
         self.feet_measured = np.zeros((self.n, 3))
         self._planned = self.feet.copy()
+        #: Height corrections (m, world z) of the stance feet from load levelling.
+        self.level = np.zeros(self.n)
         # A physical backend's joint torques also hold up the legs' own links.
         self._link_weights = bool(getattr(backend, "link_weights", False))
 
@@ -66,7 +69,9 @@ class Robot:
         self.sense()
 
     def _solve_ik(self, cold: bool = False) -> None:
-        targets = self.body.to_body(self.feet)
+        feet = self.feet.copy()
+        feet[:, 2] += self.level
+        targets = self.body.to_body(feet)
         for i, leg in enumerate(self.legs):
             res = leg.ik(targets[i], None if cold else self.q[i], tol=IK_SOLVE_TOLERANCE)
             self.q[i] = res.q
@@ -74,8 +79,41 @@ class Robot:
 
     def apply(self) -> None:
         """Solve IK for the present commands and send the joint targets to the backend."""
+        self._level_loads()
         self._solve_ik()
         self.backend.command([q.copy() for q in self.q], self.body)
+
+    def _level_loads(self) -> None:
+        """Move stance feet up or down so the measured loads follow the force model.
+
+        Four or more feet on the ground share the weight in a way the geometry does not fix:
+        with stiff position-controlled legs it follows millimetres of foot height, not the
+        minimum-norm split that posing plans with, so a foot can carry far more than predicted.
+        Each period, the part of the load error that only redistributes load (its projection
+        onto the null space of the equilibrium equations: no change of total force or moment,
+        so a CoM estimate that is off cannot make this fight gravity) is taken back by
+        `load_levelling_gain`, through the leg stiffness, within `load_levelling_limit`; an
+        unloaded stance foot is never lowered.
+        """
+        m = self.desc.motion
+        st = np.flatnonzero(self.stance)
+        self.level[~self.stance] = 0.0
+        if m.load_levelling_gain <= 0.0 or st.size < 4:
+            return
+        touching = np.flatnonzero(~self.stance & (self.loads >= m.contact_force))
+        feet = np.vstack([self.feet[st, :2], self.feet[touching, :2]])
+        fixed = {st.size + k: float(self.loads[j]) for k, j in enumerate(touching)}
+        predicted = predicted_forces(self.body.xy, feet, self.weight, fixed)[: st.size]
+        error = self.loads[st] - predicted
+        rows = np.vstack([np.ones(st.size), self.feet[st, 0], self.feet[st, 1]])
+        error -= rows.T @ np.linalg.lstsq(rows @ rows.T, rows @ error, rcond=None)[0]
+        step = m.load_levelling_gain * error / self.desc.stance.leg_stiffness
+        # A stance foot that carries nothing may stand over a hole: never lower it to look
+        # for ground (that would hide the hole from the fall check and from the walk).
+        unloaded = self.loads[st] < m.contact_force
+        step[unloaded] = np.maximum(step[unloaded], 0.0)
+        lim = m.load_levelling_limit
+        self.level[st] = np.clip(self.level[st] + step, -lim, lim)
 
     def step(self) -> None:
         """Advance the backend one control period and read the robot back."""
@@ -132,6 +170,12 @@ class Robot:
         return np.array(
             [workspace_radius(leg.leg, float(dz[i]), margin) for i, leg in enumerate(self.legs)]
         )
+
+    def reachable(self, index: int, p_world: np.ndarray) -> bool:
+        """Whether leg `index` can put its foot at `p_world` with the body where it is now."""
+        target = self.body.to_body(np.asarray(p_world, dtype=float).reshape(1, 3))[0]
+        res = self.legs[index].ik(target, self.q[index], tol=IK_SOLVE_TOLERANCE)
+        return bool(res.error <= IK_TOLERANCE)
 
     def workspace_violations(self) -> list[int]:
         """Legs whose last IK solution missed its target (unreachable or at a joint limit)."""

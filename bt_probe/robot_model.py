@@ -166,6 +166,9 @@ class MotionSpec:
     reposition_gain: float
     probe_plateau_time: float = 0.3
     probe_plateau_rise: float = 0.02
+    probe_min_fraction: float = 0.5
+    load_levelling_gain: float = 0.0
+    load_levelling_limit: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -460,6 +463,9 @@ def _parse_motion(t: Table) -> MotionSpec:
         reposition_gain=t.number("reposition_gain", min=0.0, max=1.0),
         probe_plateau_time=t.number("probe_plateau_time", 0.3, positive=True),
         probe_plateau_rise=t.number("probe_plateau_rise", 0.02, min=0.0, max=0.5),
+        probe_min_fraction=t.number("probe_min_fraction", 0.5, min=0.0, max=1.0),
+        load_levelling_gain=t.number("load_levelling_gain", 0.0, min=0.0, max=1.0),
+        load_levelling_limit=t.number("load_levelling_limit", 0.01, min=0.0, max=0.05),
     )
     t.reject_unknown()
     return motion

@@ -21,19 +21,18 @@ import py_trees
 from py_trees.common import Status
 
 from bt_probe import blackboard_schema as bb
-from bt_probe.backend import Backend
+from bt_probe.backend import Backend, BackendFault
 from bt_probe.errors import RunError
 from bt_probe.footholds import FootholdLedger
-from bt_probe.gait import initial_stance
+from bt_probe.gait import start_pose
 from bt_probe.geometry import stability_margin
-from bt_probe.pose import Pose
 from bt_probe.result import Alert, RunResult
 from bt_probe.robot import Robot
 from bt_probe.robot_model import RobotDescription, load_robot
 from bt_probe.testbed import Testbed, load_testbed
 from bt_probe.tree_loader import load_tree
 
-BACKENDS = ("kinematic", "pybullet")
+BACKENDS = ("kinematic", "pybullet", "servo")
 
 
 @dataclass(frozen=True)
@@ -51,10 +50,39 @@ class RunSpec:
     gui: bool = False
     #: Shift of the start pose (m, world x and y) from the testbed's, e.g. a seeded jitter.
     start_offset: tuple[float, float] = (0.0, 0.0)
+    #: The servo backend's serial port (e.g. /dev/ttyUSB0, or the emulator's pty) and baud.
+    port: str | None = None
+    baud: int = 1_000_000
+    #: Servo backend: survey the servos without writing anything; never walk (`dry_run`).
+    dry_run: bool = False
+    #: Servo backend: time (s) allowed beyond a bus exchange's wire time before it times out.
+    bus_margin: float = 0.010
+    #: Servo backend: the servos' bus watchdog (s): torque drops when the bus is this quiet.
+    bus_watchdog: float = 0.1
 
 
-def make_backend(name: str, testbed: Testbed, seed: int, gui: bool = False) -> Backend:
+def make_backend(
+    name: str,
+    testbed: Testbed | None,
+    seed: int,
+    gui: bool = False,
+    *,
+    port: str | None = None,
+    baud: int = 1_000_000,
+    dry_run: bool = False,
+    bus_margin: float = 0.010,
+    bus_watchdog: float = 0.1,
+) -> Backend:
     """A backend by name (imported here: only the runner joins backends to the walk)."""
+    if name == "servo":
+        from bt_probe.backends.servo import ServoBackend
+
+        if not port:
+            raise RunError("the servo backend needs a serial port (--port, e.g. /dev/ttyUSB0)")
+        return ServoBackend(
+            port, baud=baud, dry_run=dry_run, timeout_margin=bus_margin, watchdog=bus_watchdog
+        )
+    assert testbed is not None, f"the {name} backend needs a testbed"
     if name == "kinematic":
         from bt_probe.backends.kinematic import KinematicBackend
 
@@ -64,6 +92,18 @@ def make_backend(name: str, testbed: Testbed, seed: int, gui: bool = False) -> B
 
         return PyBulletBackend(testbed, seed=seed, gui=gui)
     raise RunError(f"unknown backend {name!r} (available: {', '.join(BACKENDS)})")
+
+
+def dry_run(spec: RunSpec) -> tuple[bool, str]:
+    """Survey the robot's servos without writing anything (`bt-probe run --dry-run`).
+
+    Returns whether every servo is ready, and the report (one line per servo)."""
+    if spec.backend != "servo":
+        raise RunError("--dry-run checks the servos: use it with --backend servo --port PORT")
+    desc = load_robot(spec.robot)
+    backend = make_backend("servo", None, spec.seed, port=spec.port, baud=spec.baud, dry_run=True)
+    survey = backend.survey(desc)  # type: ignore[attr-defined]
+    return survey.ok, survey.text()
 
 
 class AlertLog:
@@ -125,24 +165,24 @@ def prepare(
     loaded = load_tree(spec.tree)
     direction = spec.gait or desc.gait.default
     stance = spec.stance or desc.gait.stance
-    dx, dy = spec.start_offset
-    body = Pose(
-        testbed.start_x + dx, testbed.start_y + dy, desc.stance.body_height, testbed.start_yaw
-    )
-    feet = initial_stance(desc, body.xy, body.yaw, direction, stance)
-    off = ~testbed.on_platform(feet)
-    if off.any():
-        i = int(np.flatnonzero(off)[0])
-        raise RunError(
-            f"{testbed.source}: start: the robot's {desc.legs[i].name} foot would stand off the "
-            f"platform at x={feet[i, 0]:.3f} y={feet[i, 1]:.3f}; move start"
-        )
+    # the one start pose every process agrees on (the servo emulator's physics spawns it too)
+    start = start_pose(desc, testbed, direction, stance, spec.start_offset)
+    body, feet = start.body, start.feet[:, :2]
     if backend_factory is not None:
         backend = backend_factory(testbed)
     else:
-        backend = make_backend(spec.backend, testbed, spec.seed, spec.gui)
+        backend = make_backend(
+            spec.backend,
+            testbed,
+            spec.seed,
+            spec.gui,
+            port=spec.port,
+            baud=spec.baud,
+            dry_run=spec.dry_run,
+            bus_margin=spec.bus_margin,
+            bus_watchdog=spec.bus_watchdog,
+        )
     robot = Robot(desc, backend)
-    robot.start(body, feet)
     ledger = FootholdLedger.start(desc, feet, body.yaw, direction, stance)
     bb.seed(
         {
@@ -157,15 +197,34 @@ def prepare(
     )
     tree = py_trees.trees.BehaviourTree(loaded.root)
     tree.setup(robot=robot, detector=detector, clock=lambda: robot.time)
+    # Set the tree up (models loaded) before the robot is brought up: on hardware the bus
+    # then runs without a gap from bring-up to the first walk cycle.
+    try:
+        robot.start(body, feet)
+    except BaseException:
+        backend.close()
+        raise
     return Walk(spec, desc, testbed, backend, robot, tree, ledger, Path(loaded.files[0]))
 
 
 def run(
-    spec: RunSpec, progress: bool | None = None, detector: Any = None
+    spec: RunSpec,
+    progress: bool | None = None,
+    detector: Any = None,
+    on_tick: Callable[[Walk], None] | None = None,
+    backend_factory: Callable[[Testbed], Backend] | None = None,
 ) -> tuple[RunResult, dict]:
-    """Run one walk to its end. Returns the result and a detailed record for the run dir."""
+    """Run one walk to its end. Returns the result and a detailed record for the run dir.
+
+    `on_tick(walk)` is called after every backend step (checks and experiments that watch
+    the walk as it goes, e.g. the force estimate against ground truth). `backend_factory`
+    builds the backend instead of `spec.backend` (as in `prepare`).
+
+    A BackendFault (a servo fault, a lost port) or, on the servo backend, a Ctrl-C ends the
+    walk with outcome "fault": the backend's `safe_stop` runs, the alert "fault" is raised
+    and the record keeps `backend_fault` (servo, leg, joint, fault, time, cycle)."""
     wall0 = time.perf_counter()
-    walk = prepare(spec, detector)
+    walk = prepare(spec, detector, backend_factory)
     robot, tree, ledger, testbed = walk.robot, walk.tree, walk.ledger, walk.testbed
     alerts = AlertLog()
     margins: list[float] = []
@@ -176,6 +235,7 @@ def run(
     tick_statuses: list[str] = []
     outcome = "timeout"
     reason = ""
+    backend_fault: dict | None = None
     limits_by_leg = ledger.limits
     try:
         while True:
@@ -187,6 +247,8 @@ def run(
                 bad = robot.ik_error[i] > 2e-3
                 alerts.check("workspace", robot.names[i], bad, t, robot.ik_error[i], 2e-3)
             robot.step()
+            if on_tick is not None:
+                on_tick(walk)
             t = robot.time
             lim = limits_by_leg()
             for i in range(robot.n):
@@ -216,9 +278,19 @@ def run(
             if t >= spec.max_time:
                 outcome, reason = "timeout", f"no end after {spec.max_time:g} s"
                 break
+    except BackendFault as fault:
+        walk.backend.safe_stop()
+        outcome, reason, backend_fault = "fault", str(fault), fault.to_dict()
+        t = robot.time if fault.time is None else fault.time
+        alerts.check("fault", fault.leg, True, t)
     except KeyboardInterrupt:
         walk.backend.safe_stop()
-        raise
+        if walk.backend.name != "servo":
+            raise
+        # on the robot a Ctrl-C is the operator's stop: keep the record of the walk
+        outcome, reason = "fault", "interrupted (Ctrl-C)"
+        backend_fault = BackendFault(reason, time=robot.time).to_dict()
+        alerts.check("fault", None, True, robot.time)
     finally:
         if bar is not None:
             bar.close()
@@ -258,6 +330,8 @@ def run(
         "footholds": ledger.summary(),
         "collapses": [e.__dict__ for e in truth.collapses] if truth else None,
         "final_stability_margin_m": _r(margins[-1]) if margins else None,
+        "detectors": _detectors(nodes),
+        "backend_fault": backend_fault,
     }
     record["ticks"] = {
         "period_s": getattr(walk.backend, "period", walk.desc.control_period),
@@ -279,6 +353,29 @@ def _detected(event: Any, probes: list[dict]) -> bool:
         and event.time <= p["t_end"] + 1e-6
         for p in probes
     )
+
+
+def _detectors(nodes: list[Any]) -> list[dict]:
+    """Which collapse detector each probing node used, and the model behind it."""
+    out = []
+    for node in nodes:
+        if not hasattr(node, "given_detector"):
+            continue
+        d = node.detector
+        name = getattr(d, "name", type(d).__name__)
+        entry: dict[str, Any] = {"node": node.name, "detector": name}
+        card = getattr(d, "card", None) or {}
+        if "model" in card:
+            entry["model"] = card["model"]
+        if getattr(d, "model_sha256", None):
+            entry["model_sha256"] = d.model_sha256
+        datasets = card.get("datasets") or []
+        entry["datasets_sha256"] = [e["sha256"] for e in datasets if "sha256" in e]
+        cv = card.get("cv_accuracy")
+        if isinstance(cv, dict) and "mean" in cv:
+            entry["cv_accuracy"] = cv["mean"]
+        out.append(entry)
+    return out
 
 
 def _feedback(tree: py_trees.trees.BehaviourTree) -> str:

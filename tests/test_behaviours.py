@@ -550,3 +550,54 @@ def test_ticker_runs_one_control_period_per_tick(kinematic_robot, ticker):
 def test_run_to_end_raises_when_still_running(kinematic_robot):
     with pytest.raises(RuntimeError, match="still RUNNING after 3 ticks"):
         run_to_end(NonProbeStep(leg="BR"), kinematic_robot[0], max_ticks=3)
+
+
+# --- ProbeStep refusing what it cannot test -------------------------------------------------
+
+
+class _FarProbe(ProbeStep):
+    """ProbeStep aimed at a point 0.8 m ahead of FR: beyond any posing's reach."""
+
+    def target(self, leg: str) -> np.ndarray:
+        r = self._r()
+        return r.feet[r.index(leg), :2] + np.array([0.8, 0.0])
+
+
+def test_probe_step_refuses_a_probe_point_out_of_reach(kinematic_robot, ticker):
+    robot, _, _ = kinematic_robot
+    i = robot.index("FR")
+    spot = robot.feet[i].copy()
+    t = ticker(_FarProbe(leg="FR"))
+    statuses = t.run(5000)
+    assert statuses[-1] == Status.FAILURE
+    assert "out of reach" in t.root.feedback_message
+    rec = blackboard("probes")[-1]
+    assert rec["outcome"] == "unreachable" and rec["collapsed"] is False
+    assert rec["features"] == []
+    # it never lifted the foot: no push with a stretched leg, no workspace violation
+    assert robot.stance[i] and np.allclose(robot.feet[i], spot)
+    assert robot.workspace_violations() == []
+
+
+def test_probe_step_calls_a_push_that_levels_off_short_untested():
+    # the probing foot's load never passes 6 N, however hard it pushes: the push levels off
+    # far below its target, the foothold is not tested for its stance load and is refused
+    i = 3  # FR (legs in the robot file's order: FL ML BL FR MR BR)
+
+    def capped(t: float, feet: np.ndarray, loads: np.ndarray) -> np.ndarray:
+        return np.where(np.arange(len(loads)) == i, np.minimum(loads, 6.0), loads)
+
+    robot, ledger, _ = make_robot("flat", script=capped)
+    assert robot.index("FR") == i
+    for leg in ("BR", "MR"):
+        assert run_to_end(NonProbeStep(leg=leg), robot).status == Status.SUCCESS
+    n = len(ledger.footholds)
+    t, _ = probe(robot)
+    assert t.status == Status.FAILURE
+    rec = blackboard("probes")[-1]
+    assert rec["outcome"] == "untested" and rec["collapsed"] is False
+    assert rec["features"][0] <= 6.0 + 1e-9
+    assert rec["features"][0] < robot.desc.motion.probe_min_fraction * rec["target_force_n"]
+    assert "levelled off" in t.root.feedback_message
+    assert len(ledger.footholds) == n + 1 and ledger.footholds[-1].state == "collapsed"
+    assert not robot.stance[i]  # lifted clear, for the fallback to put back

@@ -327,3 +327,38 @@ def test_probe_walk_stops_before_a_double_collapse() -> None:
     assert (result.collapses_encountered, result.collapses_detected) == (2, 2)
     assert [c["leg"] for c in record["collapses"]] == ["FR", "FR"]
     assert all(c["probing"] for c in record["collapses"])
+
+
+def _preloaded_error(
+    desc: RobotDescription, gain: float, periods: int = 100
+) -> tuple[float, float]:
+    """|measured - predicted| load (N) on FR after `periods` with FR commanded 3 mm into the
+    ground (a foothold 3 mm higher than the model thinks), load levelling at `gain`; and the
+    spread (max - min, N) of FR's load over the last 25 periods (an oscillating loop shows)."""
+    import dataclasses
+
+    from bt_probe.force_model import predicted_forces
+
+    d = dataclasses.replace(desc, motion=dataclasses.replace(desc.motion, load_levelling_gain=gain))
+    robot = stand(d, load_testbed("flat"))
+    try:
+        robot.feet[FR, 2] = -0.003
+        last = []
+        for _ in range(periods):
+            tick(robot)
+            last = [*last[-24:], float(robot.loads[FR])]
+        predicted = predicted_forces(robot.body.xy, robot.feet[:, :2], robot.weight)
+        return float(abs(robot.loads[FR] - predicted[FR])), max(last) - min(last)
+    finally:
+        robot.backend.close()
+
+
+def test_load_levelling_takes_back_a_preload(desc: RobotDescription) -> None:
+    # without levelling the 3 mm make FR carry far more than the model's share; with it the
+    # error left is a small fraction of that, and the loop has settled
+    assert desc.motion.load_levelling_gain > 0.0
+    unlevelled, _ = _preloaded_error(desc, 0.0)
+    levelled, spread = _preloaded_error(desc, desc.motion.load_levelling_gain)
+    assert unlevelled > 3.0, unlevelled
+    assert levelled < 0.2 * unlevelled, (levelled, unlevelled)
+    assert spread < 0.5, spread  # settled, not oscillating (gain 0.2 gives 0.84 N here)

@@ -51,8 +51,9 @@ def test_status_png_of_a_real_run(tmp_path: Path) -> None:
     result, record = run(RunSpec(tree="probe_walk", testbed="double-collapse"), progress=False)
     ticks = record.pop("ticks")
     run_dir = tmp_path / "run"
-    write_run(run_dir, {"result.json": result.to_dict(), "record.json": record,
-                        "ticks.json": ticks})
+    write_run(
+        run_dir, {"result.json": result.to_dict(), "record.json": record, "ticks.json": ticks}
+    )
     statuses = ticks["statuses"]
     # The last tick: StopOnSecondCollapse has just failed, so the walk fails.
     dot = render_file("probe_walk", None, "dot", status_dir=run_dir)
@@ -72,9 +73,18 @@ def test_status_png_of_a_real_run(tmp_path: Path) -> None:
 
 def test_render_errors_are_one_line(tmp_path: Path) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "bt_probe.cli", "render", "probe_walk", "--status",
-         str(tmp_path / "nowhere")],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "bt_probe.cli",
+            "render",
+            "probe_walk",
+            "--status",
+            str(tmp_path / "nowhere"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
