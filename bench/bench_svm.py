@@ -3,11 +3,12 @@
 Run from the repository root: `python bench/bench_svm.py` -> bench/results/svm.json.
 
 Profiles are real ones: a few probes of each paper surface generated on the kinematic robot
-(`bt_probe.probe_generate`). Each is decided many times by the shipped SVM
-(`SVMDetector.decide`: the four features from the profile, then the pipeline's
-`predict_proba` on one row) and by `ThresholdDetector.decide` in the same process; the ratio
-is the SVM's cost over the rule's. A probe takes seconds of robot time, so either is far
-below what matters; benches never assert times.
+and on PyBullet (`bt_probe.probe_generate`: `KinematicProber`, `PyBulletProber`). Each is
+decided many times by the shipped SVM (`SVMDetector.decide`: the four features from the
+profile, then the pipeline's `predict_proba` on one row: scaling, the SVC's decision value,
+the sigmoid) and by `ThresholdDetector.decide` in the same process; the ratio is the SVM's
+cost over the rule's. A probe takes seconds of robot time, so either is far below what
+matters; benches never assert times.
 """
 
 from __future__ import annotations
@@ -22,14 +23,14 @@ import numpy as np
 
 from bt_probe.collapse_svm import load, versions
 from bt_probe.probe_dataset import sample_plan
-from bt_probe.probe_generate import KinematicProber
+from bt_probe.probe_generate import KinematicProber, PyBulletProber
 from bt_probe.probe_profile import ProbeProfile, ThresholdDetector
 
 OUT = Path(__file__).parent / "results" / "svm.json"
 
 
-def profiles(n: int = 14) -> list[ProbeProfile]:
-    prober = KinematicProber()
+def profiles(prober: KinematicProber | PyBulletProber, n: int = 14) -> list[ProbeProfile]:
+    """The force/displacement profiles of `n` seeded probes (every paper surface twice)."""
     out = []
     for p in sample_plan(n, seed=11):
         kept: list[ProbeProfile] = []
@@ -57,7 +58,10 @@ def per_call_us(fn, items: list, repeats: int) -> list[float]:
 
 
 def main() -> dict:
-    profs = profiles()
+    kin = profiles(KinematicProber())
+    with PyBulletProber() as pb:
+        pyb = profiles(pb)
+    profs = kin + pyb
     svm = load()
     rule = ThresholdDetector()
     for p in profs[:3]:
@@ -70,16 +74,21 @@ def main() -> dict:
     for _ in range(20):
         svm.probability(np.repeat(X, 50, axis=0))
     batch_us = 1e6 * (time.perf_counter() - t0) / (20 * 50 * len(X))
+    t_svm_pb = per_call_us(svm.decide, pyb, 30)
     res = {
         "profiles": len(profs),
+        "profiles_kinematic": len(kin),
+        "profiles_pybullet": len(pyb),
         "samples_per_profile_median": statistics.median(len(p) for p in profs),
         "svm_decide_us_median": round(statistics.median(t_svm), 2),
         "svm_decide_us_min": round(min(t_svm), 2),
+        "svm_decide_us_median_pybullet_profiles": round(statistics.median(t_svm_pb), 2),
         "features_us_median": round(statistics.median(t_feat), 2),
         "threshold_decide_us_median": round(statistics.median(t_rule), 2),
         "ratio_svm_over_threshold": round(statistics.median(t_svm) / statistics.median(t_rule), 1),
         "svm_batched_us_per_probe": round(batch_us, 3),
-        "support_vectors": int(svm.model.steps[-1][1].support_vectors_.shape[0]),
+        "support_vectors": int(svm.svc.support_vectors_.shape[0]),
+        "model": svm.card.get("model", ""),
         "machine": platform.processor() or platform.machine(),
         **versions(),
     }

@@ -1,26 +1,39 @@
 """Collapse detection by SVM (paper Sec. IV-C): train, save, load, decide.
 
-The model is a scikit-learn Pipeline, `StandardScaler` then `SVC(probability=True)` with an
-RBF kernel, on the four probe features (`bt_probe.probe_profile.FEATURE_NAMES`). `train` picks
-C and gamma by a seeded, stratified 5-fold grid search on a training split, fits the pipeline
-there, and measures it twice: 5-fold stratified CV on the whole dataset, and the confusion
-matrix on a held-out stratified test split the model never saw. The result is the model and
-its *card*: a JSON-able dict of everything needed to trust (or distrust) it.
+The model is a scikit-learn Pipeline: `StandardScaler`, then an RBF `SVC` whose decision value
+is turned into P(collapsed) by a sigmoid (Platt scaling) fitted on out-of-fold decisions,
+`CalibratedClassifierCV(SVC(...), method="sigmoid", ensemble=False)`: one SVC fitted on all
+the training data, as `SVC(probability=True)` did before scikit-learn 1.9 deprecated it (gone
+in 1.11; 1.9 names this as its replacement). It works on the four probe features
+(`bt_probe.probe_profile.FEATURE_NAMES`).
+
+`train` takes one dataset or several (the shipped model: PyBullet and kinematic probes, so
+the detector works on either backend). It picks C and gamma by a seeded, stratified 5-fold
+grid search on a training split, fits the pipeline there, and measures it twice: 5-fold
+stratified CV on the whole data, and the confusion matrix on a held-out stratified test
+split the model never saw, each overall and per source dataset. Splits are stratified on
+(source, label), so every fold has each dataset's share of collapses. The result is the model
+and its *card*: a JSON-able dict of everything needed to trust (or distrust) it, with every
+dataset's sha256.
 
 Files: the model is a skops file (`skops.io`, never pickle); the card is JSON beside it
 (`collapse_svm.skops` -> `collapse_svm.card.json`). `load` reads the file's schema first and
 refuses any object type outside `ALLOWED_TYPES` (a `ModelError` naming the file and the
-type) before skops builds anything, then loads with `trusted=` the same explicit list.
+type) before skops builds anything, then loads with `trusted=` the same explicit list, and
+checks the pipeline is the one expected (a model file of the earlier
+`Pipeline(StandardScaler, SVC(probability=True))` form still loads while scikit-learn has it).
 
 `SVMDetector.decide(profile) -> Decision` is the detector interface ProbeStep takes.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import platform
 import warnings
 import zipfile
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -36,6 +49,8 @@ CLASSES = ("not_collapsed", "collapsed")
 PARAM_GRID = {"svc__C": [1.0, 10.0, 100.0, 1000.0], "svc__gamma": ["scale", 0.1, 1.0]}
 TEST_SIZE = 0.25
 FOLDS = 5
+#: Folds of the out-of-fold decisions the sigmoid is fitted on (inside the training data).
+CALIBRATION_FOLDS = 5
 #: A probe is a collapse when P(collapsed) reaches this.
 THRESHOLD = 0.5
 
@@ -57,6 +72,9 @@ ALLOWED_TYPES = (
     "numpy.dtype",
     "sklearn.pipeline.Pipeline",
     "sklearn.preprocessing._data.StandardScaler",
+    "sklearn.calibration.CalibratedClassifierCV",
+    "sklearn.calibration._CalibratedClassifier",
+    "sklearn.calibration._SigmoidCalibration",
     "sklearn.svm._classes.SVC",
 )
 
@@ -66,7 +84,7 @@ class ModelError(BtProbeError):
 
 
 def default_model_path() -> Path:
-    """The shipped model (trained on the shipped, kinematic-backend dataset)."""
+    """The shipped model (trained on the shipped PyBullet and kinematic datasets)."""
     return Path(str(resources.files("bt_probe") / "data" / "models" / "collapse_svm.skops"))
 
 
@@ -85,6 +103,12 @@ class SVMDetector:
         self.threshold = threshold
         self.card = card or {}
         self._col = int(list(model.classes_).index(1))
+        self.model_sha256: str | None = None
+
+    @property
+    def svc(self) -> Any:
+        """The fitted SVC inside the pipeline (C, gamma, support vectors)."""
+        return svc_of(self.model)
 
     def probability(self, features: np.ndarray) -> np.ndarray:
         """P(collapsed) for rows of features (n x 4)."""
@@ -102,25 +126,39 @@ class SVMDetector:
         return Decision(p >= self.threshold, tuple(float(v) for v in f), round(p, 6), self.name)
 
 
-def _pipeline(seed: int, probability: bool, C: float = 1.0, gamma: Any = "scale") -> Any:
+def _svc_pipeline(C: float = 1.0, gamma: Any = "scale") -> Any:
+    """Scaling + SVC, no probabilities: what the grid search scores (by accuracy)."""
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import SVC
 
-    # scikit-learn >= 1.9 warns on any explicit `probability` (deprecated, gone in 1.11)
-    extra = {"probability": True} if probability else {}
-    return Pipeline(
-        [
-            ("scale", StandardScaler()),
-            ("svc", SVC(C=C, gamma=gamma, random_state=seed, **extra)),
-        ]
+    return Pipeline([("scale", StandardScaler()), ("svc", SVC(C=C, gamma=gamma))])
+
+
+def _pipeline(C: float = 1.0, gamma: Any = "scale") -> Any:
+    """The shipped form: scaling + SVC with a sigmoid on its decision value (P(collapsed))."""
+    from sklearn.calibration import CalibratedClassifierCV
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import SVC
+
+    calibrated = CalibratedClassifierCV(
+        SVC(C=C, gamma=gamma), method="sigmoid", cv=CALIBRATION_FOLDS, ensemble=False
     )
+    return Pipeline([("scale", StandardScaler()), ("svc", calibrated)])
+
+
+def svc_of(model: Any) -> Any:
+    """The SVC of a pipeline of either form (calibrated, or the earlier SVC(probability))."""
+    last = model.steps[-1][1]
+    inner = getattr(last, "calibrated_classifiers_", None)
+    if inner:
+        return inner[0].estimator
+    return getattr(last, "estimator", last)
 
 
 def _fit(model: Any, X: np.ndarray, y: np.ndarray) -> Any:
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*probability.*", category=FutureWarning)
-        return model.fit(X, y)
+    return model.fit(X, y)
 
 
 def versions() -> dict[str, str]:
@@ -152,77 +190,148 @@ def _counts(data: Dataset) -> dict[str, dict[str, int]]:
     return out
 
 
-def train(
-    data: Dataset, seed: int = 0, param_grid: dict[str, list] | None = None
-) -> tuple[Any, dict]:
-    """Grid-search, fit and measure the SVM on `data`; returns (pipeline, card).
+def source_name(data: Dataset) -> str:
+    """What a dataset is called in a card: the backend its JSON beside it names, else the
+    file's stem (`probes_pybullet.csv` + `.json` with backend "pybullet" -> "pybullet")."""
+    path = Path(data.source)
+    try:
+        meta = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        backend = meta.get("backend") if isinstance(meta, dict) else None
+    except (OSError, ValueError):
+        backend = None
+    return str(backend) if isinstance(backend, str) and backend else path.stem
 
-    The pipeline is fitted on the training split only, so the card's held-out confusion is
-    that of the shipped model on probes it never saw.
+
+def _dataset_entry(name: str, data: Dataset) -> dict:
+    return {
+        "source": name,
+        "file": Path(data.source).name,
+        "sha256": data.sha256,
+        "n": len(data),
+        "collapsed": int(data.y.sum()),
+        "counts": _counts(data),
+    }
+
+
+def _scores(y: np.ndarray, pred: np.ndarray) -> dict:
+    conf = _confusion(y, pred)
+    return {
+        "n": len(y),
+        "accuracy": round(float(np.mean(pred == y)), 6),
+        "confusion": conf,
+        "collapsed_classed_safe": conf["true_collapsed_pred_safe"],
+    }
+
+
+def train(
+    data: Dataset | Sequence[Dataset],
+    seed: int = 0,
+    param_grid: dict[str, list] | None = None,
+) -> tuple[Any, dict]:
+    """Grid-search, fit and measure the SVM on `data` (one dataset or several); returns
+    (pipeline, card).
+
+    Several datasets are trained on together; the card keeps each one's hash and its own CV
+    and held-out figures. The pipeline is fitted on the training split only, so the card's
+    held-out confusion is that of the shipped model on probes it never saw.
     """
     from sklearn.model_selection import GridSearchCV, StratifiedKFold, train_test_split
 
-    if len(set(data.y.tolist())) < 2:
-        raise ModelError(f"{data.source}: needs both collapsed and safe probes to train")
+    sets = [data] if isinstance(data, Dataset) else list(data)
+    if not sets:
+        raise ModelError("no dataset to train on")
+    names: list[str] = []
+    for d in sets:
+        name = source_name(d)
+        while name in names:
+            name += "+"
+        names.append(name)
+    X = np.vstack([d.X for d in sets])
+    y = np.concatenate([d.y for d in sets])
+    src = np.concatenate([np.full(len(d), k) for k, d in enumerate(sets)])
+    what = " + ".join(d.source for d in sets)
+    if len(set(y.tolist())) < 2:
+        raise ModelError(f"{what}: needs both collapsed and safe probes to train")
+    # stratify on (source, label): each split keeps every dataset's share of collapses
+    strata = 2 * src + y
     grid = param_grid or PARAM_GRID
-    idx = np.arange(len(data))
-    tr, te = train_test_split(idx, test_size=TEST_SIZE, stratify=data.y, random_state=seed)
+    idx = np.arange(len(y))
+    tr, te = train_test_split(idx, test_size=TEST_SIZE, stratify=strata, random_state=seed)
     folds = StratifiedKFold(FOLDS, shuffle=True, random_state=seed)
-    search = GridSearchCV(_pipeline(seed, probability=False), grid, cv=folds, n_jobs=1)
-    _fit(search, data.X[tr], data.y[tr])
+    search = GridSearchCV(_svc_pipeline(), grid, cv=list(folds.split(X[tr], strata[tr])), n_jobs=1)
+    _fit(search, X[tr], y[tr])
     C = float(search.best_params_["svc__C"])
     gamma = search.best_params_["svc__gamma"]
 
-    # 5-fold stratified CV of the chosen configuration, as shipped (with probabilities),
-    # over the whole dataset
-    fold_acc = []
-    for a, b in folds.split(data.X, data.y):
-        m = SVMDetector(_fit(_pipeline(seed, True, C, gamma), data.X[a], data.y[a]))
-        fold_acc.append(float(np.mean(m.predict(data.X[b]) == data.y[b])))
+    # 5-fold stratified CV of the chosen configuration, as shipped (calibrated), over all
+    # the data; per source, each fold's accuracy on that source's probes in the fold
+    fold_acc: list[float] = []
+    per_src: list[list[float]] = [[] for _ in sets]
+    cv_miss = 0
+    for a, b in folds.split(X, strata):
+        m = SVMDetector(_fit(_pipeline(C, gamma), X[a], y[a]))
+        pred = m.predict(X[b])
+        fold_acc.append(float(np.mean(pred == y[b])))
+        cv_miss += int(np.sum((y[b] == 1) & (pred == 0)))
+        for k in range(len(sets)):
+            sel = src[b] == k
+            per_src[k].append(float(np.mean(pred[sel] == y[b][sel])))
 
-    model = _fit(_pipeline(seed, True, C, gamma), data.X[tr], data.y[tr])
+    model = _fit(_pipeline(C, gamma), X[tr], y[tr])
     det = SVMDetector(model)
-    pred = det.predict(data.X[te])
-    conf = _confusion(data.y[te], pred)
+    pred = det.predict(X[te])
+    held = {"fraction": TEST_SIZE, "stratified": True, **_scores(y[te], pred)}
+    held["per_source"] = {
+        name: _scores(y[te][src[te] == k], pred[src[te] == k]) for k, name in enumerate(names)
+    }
     card = {
-        "model": "StandardScaler + SVC(kernel='rbf', probability=True)",
+        "model": (
+            "Pipeline(StandardScaler, CalibratedClassifierCV(SVC(kernel='rbf'), "
+            f"method='sigmoid', cv={CALIBRATION_FOLDS}, ensemble=False))"
+        ),
         "detector": "svm",
         "features": list(FEATURE_NAMES),
         "feature_units": ["N", "m", "m", "N"],
         "classes": list(CLASSES),
         "class_labels": {"0": CLASSES[0], "1": CLASSES[1]},
         "threshold": THRESHOLD,
+        "probability": f"Platt sigmoid on the SVC decision, {CALIBRATION_FOLDS}-fold out-of-fold",
         "params": {"C": C, "gamma": gamma, "kernel": "rbf"},
         "grid": {k.removeprefix("svc__"): v for k, v in grid.items()},
         "grid_cv_accuracy": round(float(search.best_score_), 6),
         "cv_accuracy": {
             "folds": FOLDS,
             "stratified": True,
-            "on": "whole dataset",
+            "stratified_on": "source and label",
+            "on": "all datasets, whole" if len(sets) > 1 else "whole dataset",
             "mean": round(float(np.mean(fold_acc)), 6),
             "std": round(float(np.std(fold_acc)), 6),
             "per_fold": [round(a, 6) for a in fold_acc],
+            "collapsed_classed_safe": cv_miss,
+            "per_source": {
+                name: {
+                    "mean": round(float(np.mean(per_src[k])), 6),
+                    "std": round(float(np.std(per_src[k])), 6),
+                    "per_fold": [round(a, 6) for a in per_src[k]],
+                }
+                for k, name in enumerate(names)
+            },
         },
-        "held_out": {
-            "fraction": TEST_SIZE,
-            "stratified": True,
-            "n": len(te),
-            "accuracy": round(float(np.mean(pred == data.y[te])), 6),
-            "confusion": conf,
-            "collapsed_classed_safe": conf["true_collapsed_pred_safe"],
-        },
-        "trained_on": f"training split ({len(tr)} of {len(data)} probes)",
-        "dataset": {
-            "file": Path(data.source).name,
-            "sha256": data.sha256,
-            "n": len(data),
-            "collapsed": int(data.y.sum()),
-            "counts": _counts(data),
-        },
+        "held_out": held,
+        "trained_on": f"training split ({len(tr)} of {len(y)} probes)",
+        "datasets": [_dataset_entry(n, d) for n, d in zip(names, sets, strict=True)],
         "versions": versions(),
         "seed": seed,
     }
+    if len(sets) == 1:
+        card["dataset"] = card["datasets"][0]
     return model, card
+
+
+def dataset_hashes(card: dict) -> list[str]:
+    """The sha256 of every dataset a card says its model was trained on."""
+    entries = card.get("datasets") or ([card["dataset"]] if "dataset" in card else [])
+    return [e["sha256"] for e in entries if isinstance(e, dict) and "sha256" in e]
 
 
 def _types_in(schema: Any, out: set[str]) -> set[str]:
@@ -298,24 +407,43 @@ def load(path: str | Path | None = None, threshold: float | None = None) -> SVMD
             raise ModelError(f"{cpath}: not valid JSON: {e}") from None
     if threshold is None:
         threshold = float(card.get("threshold", THRESHOLD))
-    return SVMDetector(model, threshold, card)
+    detector = SVMDetector(model, threshold, card)
+    # which model file decided a run's probes goes into its record
+    detector.model_sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+    return detector
 
 
 def _check_pipeline(path: Path, model: Any) -> None:
+    """Refuse anything but scaling + calibrated SVC (or the earlier SVC(probability=True))."""
+    from sklearn.calibration import CalibratedClassifierCV
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import SVC
 
     steps = getattr(model, "steps", None) if type(model) is Pipeline else None
     kinds = [type(s) for _, s in steps] if steps else []
-    if kinds != [StandardScaler, SVC]:
+    ok = len(kinds) == 2 and kinds[0] is StandardScaler
+    last = steps[-1][1] if ok else None
+    if ok and type(last) is CalibratedClassifierCV:
+        inner = getattr(last, "calibrated_classifiers_", None) or []
+        ok = len(inner) == 1 and type(inner[0].estimator) is SVC
+        if ok and (inner[0].method != "sigmoid" or len(inner[0].calibrators) != 1):
+            raise ModelError(f"{path}: the calibration must be one sigmoid")
+    elif ok and type(last) is SVC:
+        if not getattr(last, "probability", False):
+            raise ModelError(f"{path}: an SVC model file must have probability=True")
+    else:
+        ok = False
+    if not ok:
         raise ModelError(
-            f"{path}: refusing to load: expected Pipeline(StandardScaler, SVC), "
-            f"got {type(model).__module__}.{type(model).__qualname__}"
+            f"{path}: refusing to load: expected Pipeline(StandardScaler, "
+            f"CalibratedClassifierCV(SVC)), got {type(model).__module__}."
+            f"{type(model).__qualname__}"
+            + (f" of {', '.join(k.__name__ for k in kinds)}" if kinds else "")
         )
-    svc = steps[-1][1]
-    if not getattr(svc, "probability", False) or list(svc.classes_) != [0, 1]:
-        raise ModelError(f"{path}: the SVC must have probability=True and classes [0, 1]")
+    if list(model.classes_) != [0, 1]:
+        raise ModelError(f"{path}: the model's classes must be [0, 1]")
+    svc = svc_of(model)
     if getattr(svc, "n_features_in_", None) != len(FEATURE_NAMES):
         raise ModelError(f"{path}: the model takes {svc.n_features_in_} features, not 4")
 
@@ -323,13 +451,18 @@ def _check_pipeline(path: Path, model: Any) -> None:
 def leave_one_material_out(
     data: Dataset, C: float, gamma: Any, seed: int = 0, threshold: float = THRESHOLD
 ) -> list[dict]:
-    """Train on every material but one (fixed C, gamma), test on that one; one row each."""
+    """Train on every material but one (fixed C, gamma), test on that one; one row each.
+
+    What a left-out material does is what the detector would do on a surface it has never
+    seen; each row says so in words (`verdict`). `seed` is kept for the callers: the fit
+    itself is deterministic.
+    """
     rows = []
     for m in sorted(set(data.materials.tolist())):
         out = data.materials == m
         if len(set(data.y[~out].tolist())) < 2:
             continue
-        det = SVMDetector(_fit(_pipeline(seed, True, C, gamma), data.X[~out], data.y[~out]))
+        det = SVMDetector(_fit(_pipeline(C, gamma), data.X[~out], data.y[~out]))
         det.threshold = threshold
         pred = det.predict(data.X[out])
         y = data.y[out]
@@ -344,20 +477,41 @@ def leave_one_material_out(
                 "safe_false_alarms": int(np.sum((y == 0) & (pred == 1))),
             }
         )
+        rows[-1]["verdict"] = _verdict(rows[-1])
     return rows
+
+
+def _verdict(r: dict) -> str:
+    """One line on what a left-out material does (the table's last column)."""
+    n, c = r["probes"], r["collapsed"]
+    parts = []
+    if c:
+        missed = r["collapsed_missed"]
+        parts.append(
+            f"collapses: {c - missed} of {c} detected"
+            + (f", {missed} classed SAFE" if missed else "")
+        )
+    if n - c:
+        fa = r["safe_false_alarms"]
+        parts.append(
+            f"safe probes: {n - c - fa} of {n - c} classed safe"
+            + (f", {fa} false alarms" if fa else "")
+        )
+    return "; ".join(parts)
 
 
 def lomo_markdown(rows: list[dict]) -> str:
     lines = [
         "| left out | probes | collapsed | accuracy | collapses detected | missed "
-        "| false alarms on safe |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| false alarms on safe | what it does |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['material']} | {r['probes']} | {r['collapsed']} | "
             f"{100 * r['accuracy']:.1f} % | {r['collapsed_detected']} | "
-            f"{r['collapsed_missed']} | {r['safe_false_alarms']} |"
+            f"{r['collapsed_missed']} | {r['safe_false_alarms']} | "
+            f"{r.get('verdict') or _verdict(r)} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -417,15 +571,16 @@ def evaluate_report(
     plt.close(fig)
 
     params = detector.card.get("params", {})
-    C = float(params.get("C", detector.model.steps[-1][1].C))
-    gamma = params.get("gamma", detector.model.steps[-1][1].gamma)
+    C = float(params.get("C", detector.svc.C))
+    gamma = params.get("gamma", detector.svc.gamma)
     rows = leave_one_material_out(data, C, gamma, seed, detector.threshold)
     table = lomo_markdown(rows)
     p_lomo = out / "leave_one_material_out.md"
     p_lomo.write_text(table, encoding="utf-8")
     acc = float(np.mean(pred == data.y))
+    trained = dataset_hashes(detector.card)
     summary = {
-        "model_sha_card": detector.card.get("dataset", {}).get("sha256"),
+        "model_datasets_sha256": trained,
         "data": data.source,
         "data_sha256": data.sha256,
         "n": len(data),
@@ -436,12 +591,12 @@ def evaluate_report(
     }
     p_json = out / "evaluation.json"
     p_json.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    same = detector.card.get("dataset", {}).get("sha256") == data.sha256
+    same = data.sha256 in trained
     md = [
         f"# Collapse SVM on {Path(data.source).name}",
         "",
         f"Accuracy {100 * acc:.2f} % on {len(data)} probes"
-        + (" (the model's own dataset: includes its training split)" if same else "")
+        + (" (one of the model's own datasets: includes its training split)" if same else "")
         + f"; collapses classed safe: {conf['true_collapsed_pred_safe']}, "
         f"safe classed collapsed: {conf['true_safe_pred_collapsed']}.",
         "",

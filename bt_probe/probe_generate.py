@@ -6,14 +6,24 @@ scaled around the shipped values (`bt_probe.probe_dataset.sample_plan`), the pus
 drawn target force, and Gaussian noise put on the torque-derived force samples before the
 features are taken. The label is the backend's ground truth: did the region give way.
 
-Two ways, one push: both run `ProbeStep.push`, the behaviour's own push-and-hold loop.
+Both backends, one push: every probe runs `ProbeStep.push`, the behaviour's own push-and-hold
+loop, from a robot posed exactly as ProbeStep poses it (centroid, then favourable point, then
+the foot over the probe point).
 
-- kinematic (fast): the robot is posed once, exactly as ProbeStep poses it (centroid, then
-  favourable point, then the foot over the probe point); each probe starts from a copy of that
-  state with the region's material swapped in and runs only the push. The kinematic backend
-  is static: it ignores damping (the `damping_scale` column is drawn but has no effect there).
-- pybullet (the issue's target, slow): every probe is a whole ProbeStep (posing included) on a
-  fresh PyBullet world built for that probe's material.
+- kinematic (`KinematicProber`): the robot is posed once; each probe starts from a copy of
+  that state with the region's material swapped in and runs only the push. The kinematic
+  backend is static: it ignores damping (the `damping_scale` column is drawn but has no effect
+  there).
+- pybullet (`PyBulletProber`, the issue's target): the robot is posed once per kind of tile in
+  one PyBullet world and the simulation snapshotted where the push begins
+  (`PyBulletBackend.snapshot`: PyBullet's saveState and the backend's Python-side state, with
+  the Robot facade's state copied beside it). Each probe restores the snapshot, gives the
+  region the probe's material (`set_region_material`) and runs only the push: the same probe
+  twice gives identical rows, whatever ran in between. `probe_full` is the reference it is
+  checked against: a whole ProbeStep (posing included) on a fresh world built for that
+  probe's material, about seven times slower.
+
+`generate` runs a plan on either, in worker processes if asked; rows come back in plan order.
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ import copy
 import dataclasses
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,6 +51,9 @@ LEG = "FR"
 BACKENDS = ("kinematic", "pybullet")
 #: Ticks after which a probe that has not ended is a bug, not a data point.
 MAX_TICKS = 5000
+#: The material a PyBullet world is posed on, for a collapsible tile and for a fixed one
+#: (any of the kind: the foot does not touch the tile before the push).
+POSE_MATERIALS = {True: "styrofoam", False: "wood"}
 
 
 def scaled_material(base: Material, p: ProbeParams) -> Material:
@@ -52,9 +66,19 @@ def scaled_material(base: Material, p: ProbeParams) -> Material:
     )
 
 
+#: The key the probed (scaled) material has in a probe testbed's table, apart from the
+#: table's own names, so that probing scaled wood does not scale the wooden platform too.
+PROBED = "probed"
+
+
 def probe_testbed(point: np.ndarray, material: Material, materials: dict[str, Material]) -> Testbed:
-    """The flat testbed's platform with one region of `material` centred on `point`."""
-    mats = {**materials, material.name: material}
+    """The flat testbed's platform with one region of `material` centred on `point`.
+
+    Only the region has `material`; the platform is the table's wood, whatever is probed.
+    (Before the PyBullet dataset, a probe of wood scaled the platform's wood as well: the
+    shipped kinematic dataset, probes.csv, was made that way.)
+    """
+    mats = {**materials, PROBED: material}
     doc = {
         "name": f"probe-{material.name}",
         "length": 1.5,
@@ -70,7 +94,7 @@ def probe_testbed(point: np.ndarray, material: Material, materials: dict[str, Ma
                 "y": float(point[1]),
                 "size_x": 0.16,
                 "size_y": 0.16,
-                "material": material.name,
+                "material": PROBED,
             }
         ],
     }
@@ -143,6 +167,137 @@ class KinematicProber:
         return ProbeRow(p, bool(r.backend.truth().collapses), noisy_features(profile, p))
 
 
+class _PosedHere(ProbeStep):
+    """ProbeStep up to the push: calls `at_push(i, point)` there (nothing copied), then stops.
+
+    The callback runs inside the tick that would start the push, before that tick's
+    `apply`/`step`: exactly where the full ProbeStep's push begins.
+    """
+
+    at_push: Callable[[int, np.ndarray], None] | None = None
+
+    def push(self, i, point, f_target, profile):  # type: ignore[override]
+        if self.at_push is not None:
+            self.at_push(i, np.asarray(point, dtype=float).copy())
+        return None
+        yield  # a generator like the method it replaces
+
+
+def robot_state(robot: Robot) -> dict[str, Any]:
+    """A copy of the Robot facade's own state (commands, IK warm start, readings), backend
+    apart: what `restore_robot_state` puts back."""
+    return {k: copy.deepcopy(v) for k, v in vars(robot).items() if k != "backend"}
+
+
+def restore_robot_state(robot: Robot, state: dict[str, Any]) -> None:
+    """Put a `robot_state` copy back (copied again, so the saved state is never mutated)."""
+    for k, v in state.items():
+        setattr(robot, k, copy.deepcopy(v))
+
+
+class _PosedWorld:
+    """One PyBullet world with the robot posed over the probe point, and its snapshot."""
+
+    def __init__(
+        self, point_xy: np.ndarray, base: Material, materials: dict[str, Material]
+    ) -> None:
+        testbed = probe_testbed(point_xy, base, materials)
+        self.walk = runner.prepare(runner.RunSpec(testbed=testbed, backend="pybullet"))
+        self.robot = self.walk.robot
+        self.backend = self.walk.backend
+        self.saved: tuple[Any, dict[str, Any], int, np.ndarray] | None = None
+
+        def at_push(i: int, point: np.ndarray) -> None:
+            self.saved = (self.backend.snapshot(), robot_state(self.robot), i, point)
+
+        posed = _PosedHere(leg=LEG)
+        posed.at_push = at_push
+        ticker = Ticker(posed, self.robot, detector=ThresholdDetector())
+        try:
+            for _ in range(MAX_TICKS):
+                ticker.tick()
+                if self.saved is not None:
+                    break
+        except BaseException:
+            self.backend.close()
+            raise
+        if self.saved is None:
+            self.backend.close()
+            raise RunError(f"{LEG}: the probe never reached its push (pybullet)")
+        self.snap, self.state, self.index, self.point = self.saved
+
+    def restore(self) -> None:
+        """Back to the posed state: PyBullet, the backend's Python state, the Robot facade."""
+        self.backend.restore(self.snap)
+        restore_robot_state(self.robot, self.state)
+
+    def close(self) -> None:
+        self.backend.close()
+
+
+class PyBulletProber:
+    """Probe after probe on PyBullet, each from the same posed state (the fast path).
+
+    The robot is posed once per kind of tile (a collapsible tile is dynamic and held by a
+    constraint, a non-collapsible one is static, and a tile cannot change kind), exactly as
+    ProbeStep poses it, and the simulation is snapshotted where the push would begin. Each
+    probe restores that snapshot, gives the region the probe's scaled material
+    (`PyBulletBackend.set_region_material`) and runs only `ProbeStep.push`; the label is
+    PyBullet's ground truth (was the tile released). The tile is not touched before the push,
+    so posing over it does not depend on its material: on a fixed tile a probe here gives
+    bit-identically the features of a whole ProbeStep on a world built for its material
+    (`probe_full`); on a held tile they differ a little (the restore's fresh holding
+    constraint, `PyBulletBackend.restore`: 21 probes, every label the same, max force within
+    1.7 N, displacements within 0.4 mm). About 0.5 s a probe against 3.4 s.
+    """
+
+    def __init__(self, materials: dict[str, Material] | None = None) -> None:
+        self.materials = materials or load_materials()
+        robot, ledger, _ = make_robot("flat")
+        self.point_xy = ledger.primary_target(LEG, robot.feet_xy())
+        self.step = ProbeStep(leg=LEG)
+        self._worlds: dict[bool, _PosedWorld] = {}
+
+    def world(self, collapsible: bool) -> _PosedWorld:
+        """The posed world for a collapsible (or a fixed) tile, posed on first use."""
+        if collapsible not in self._worlds:
+            base = self.materials[POSE_MATERIALS[collapsible]]
+            self._worlds[collapsible] = _PosedWorld(self.point_xy, base, self.materials)
+        return self._worlds[collapsible]
+
+    def probe(self, p: ProbeParams) -> ProbeRow:
+        material = scaled_material(self.materials[p.material], p)
+        w = self.world(material.collapsible)
+        w.restore()
+        w.backend.set_region_material(0, material)
+        r = w.robot
+        self.step.robot = r
+        profile = ProbeProfile()
+        push = self.step.push(w.index, w.point, p.target_force, profile)
+        for _ in range(MAX_TICKS):
+            try:
+                next(push)
+            except StopIteration:
+                break
+            r.apply()
+            r.step()
+        else:
+            raise RunError(f"{p.material}: the push did not end in {MAX_TICKS} ticks")
+        return ProbeRow(p, bool(w.backend.truth().collapses), noisy_features(profile, p))
+
+    def close(self) -> None:
+        """Disconnect every PyBullet world this prober made."""
+        for w in self._worlds.values():
+            w.close()
+        self._worlds.clear()
+
+    def __enter__(self) -> PyBulletProber:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 class _AimedProbe(ProbeStep):
     """ProbeStep pushing to a given target force instead of the robot's own."""
 
@@ -183,8 +338,24 @@ def probe_full(p: ProbeParams, backend: str, materials: dict[str, Material]) -> 
     return ProbeRow(p, bool(truth.collapses), noisy_features(rec.profile, p))
 
 
-def _kinematic_chunk(plan: list[ProbeParams]) -> list[ProbeRow]:
-    prober = KinematicProber()
+#: Probes per task handed to a worker process: small enough for a smooth progress bar and an
+#: even share between workers, large enough that the hand-over costs nothing.
+CHUNK = 10
+
+#: This process's probers, one per backend, made on first use (a worker keeps its posed
+#: worlds for every chunk it is given).
+_PROBERS: dict[str, KinematicProber | PyBulletProber] = {}
+
+
+def _prober(backend: str) -> KinematicProber | PyBulletProber:
+    if backend not in _PROBERS:
+        _PROBERS[backend] = KinematicProber() if backend == "kinematic" else PyBulletProber()
+    return _PROBERS[backend]
+
+
+def _chunk(backend: str, plan: list[ProbeParams]) -> list[ProbeRow]:
+    """One worker task: these probes on this process's prober for `backend`."""
+    prober = _prober(backend)
     return [prober.probe(p) for p in plan]
 
 
@@ -193,25 +364,46 @@ def generate(
     backend: str = "kinematic",
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
+    fast: bool = True,
 ) -> list[ProbeRow]:
-    """Run every probe of `plan` on `backend`; rows in plan order (same for any `workers`)."""
+    """Run every probe of `plan` on `backend`; rows in plan order, the same for any `workers`.
+
+    Every probe starts from the same posed state (`KinematicProber`, `PyBulletProber`), so a
+    row does not depend on which probes ran before it in a worker: the plan is cut into
+    chunks of `CHUNK` probes, `workers` processes take them as they come, and the rows are
+    put back in plan order. `progress(k)` is called with the number of probes done so far.
+    `fast=False` runs each PyBullet probe as a whole ProbeStep on a fresh world
+    (`probe_full`, about seven times slower), in this process: the reference the fast path
+    is checked against.
+    """
     if backend not in BACKENDS:
         raise RunError(f"unknown backend {backend!r} (available: {', '.join(BACKENDS)})")
-    if backend == "kinematic":
-        if workers > 1 and len(plan) > 50:
-            from concurrent.futures import ProcessPoolExecutor
+    if backend == "pybullet" and not fast:
+        materials = load_materials()
+        return list(_each(lambda p: probe_full(p, backend, materials), plan, progress))
+    if workers <= 1 or len(plan) <= CHUNK:
+        prober = KinematicProber() if backend == "kinematic" else PyBulletProber()
+        try:
+            return list(_each(prober.probe, plan, progress))
+        finally:
+            if isinstance(prober, PyBulletProber):
+                prober.close()
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-            chunks = [plan[k::workers] for k in range(workers)]
-            with ProcessPoolExecutor(workers) as pool:
-                parts = list(pool.map(_kinematic_chunk, chunks))
-            rows: list[ProbeRow | None] = [None] * len(plan)
-            for k, part in enumerate(parts):
-                rows[k::workers] = part
-            return [r for r in rows if r is not None]
-        prober = KinematicProber()
-        return list(_each(prober.probe, plan, progress))
-    materials = load_materials()
-    return list(_each(lambda p: probe_full(p, backend, materials), plan, progress))
+    chunks = [plan[k : k + CHUNK] for k in range(0, len(plan), CHUNK)]
+    parts: list[list[ProbeRow] | None] = [None] * len(chunks)
+    done = 0
+    # spawn, not fork: the parent may hold threads (a progress bar's) and a PyBullet module
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(min(workers, len(chunks)), mp_context=ctx) as pool:
+        futures = {pool.submit(_chunk, backend, c): k for k, c in enumerate(chunks)}
+        for f in as_completed(futures):
+            parts[futures[f]] = f.result()
+            done += len(chunks[futures[f]])
+            if progress is not None:
+                progress(done)
+    return [r for part in parts if part is not None for r in part]
 
 
 def _each(

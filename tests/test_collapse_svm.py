@@ -1,4 +1,5 @@
-"""The SVM collapse detector (issue 5): dataset, training, safe loading, use in a walk."""
+"""The SVM collapse detector (issue 5): datasets, the fast PyBullet prober, training, safe
+loading, the shipped model, use in a walk."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from bt_probe.probe_dataset import (
 from bt_probe.probe_profile import FEATURE_NAMES, ProbeProfile
 
 DATA = Path(__file__).resolve().parents[1] / "bt_probe" / "data" / "probes" / "probes.csv"
+PB_DATA = DATA.with_name("probes_pybullet.csv")
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +65,7 @@ def test_cv_accuracy_and_no_collapse_classed_safe(trained):
 
 
 def test_shipped_model_matches_the_shipped_dataset(data, shipped):
-    assert shipped.card["dataset"]["sha256"] == data.sha256
+    assert data.sha256 in cs.dataset_hashes(shipped.card)
     assert shipped.card["held_out"]["collapsed_classed_safe"] == 0
 
 
@@ -184,3 +186,123 @@ def test_svm_in_a_walk_detects_every_collapse(shipped):
     assert result.outcome == "crossed"
     assert result.collapses_encountered == 3 and result.collapses_detected == 3
     assert {p["detector"] for p in record["probes"]} == {"svm"}
+
+
+# -- the PyBullet dataset, the fast prober and the shipped model trained on both ---------------
+
+
+@pytest.fixture(scope="module")
+def pb_data():
+    return read_dataset(PB_DATA)
+
+
+def test_shipped_pybullet_dataset(pb_data):
+    meta = json.loads(PB_DATA.with_suffix(".json").read_text())
+    assert meta["backend"] == "pybullet" and "--backend pybullet" in meta["command"]
+    assert f"--seed {meta['seed']}" in meta["command"] and f"--n {meta['n']}" in meta["command"]
+    assert meta["sha256"] == pb_data.sha256 and meta["n"] == len(pb_data) >= 2000
+    mats = set(pb_data.materials.tolist())
+    assert len(mats) >= 7 and set(PAPER_MATERIALS) <= mats
+    for m in ("wood", "hard_ice", "gravel", "sand"):
+        assert pb_data.y[pb_data.materials == m].sum() == 0, m
+    for m in ("styrofoam", "peat", "thin_ice"):
+        assert pb_data.y[pb_data.materials == m].sum() > 0, m
+    for m, c in meta["counts"].items():
+        sel = pb_data.materials == m
+        assert (int(sel.sum()), int(pb_data.y[sel].sum())) == (c["probes"], c["collapsed"])
+
+
+def test_shipped_model_card_names_both_datasets(data, pb_data, shipped):
+    card = shipped.card
+    assert set(cs.dataset_hashes(card)) == {data.sha256, pb_data.sha256}
+    per = card["cv_accuracy"]["per_source"]
+    assert set(per) == {"kinematic", "pybullet"}
+    assert card["cv_accuracy"]["folds"] == 5 and card["cv_accuracy"]["mean"] >= 0.99
+    assert all(v["mean"] >= 0.99 and len(v["per_fold"]) == 5 for v in per.values())
+    assert card["held_out"]["collapsed_classed_safe"] == 0
+    assert all(v["collapsed_classed_safe"] == 0 for v in card["held_out"]["per_source"].values())
+    assert "CalibratedClassifierCV" in card["model"]
+
+
+@pytest.mark.parametrize("which", ["kinematic", "pybullet"])
+def test_shipped_model_classifies_the_shipped_datasets(which, data, pb_data, shipped):
+    d = data if which == "kinematic" else pb_data
+    pred = shipped.predict(d.X)
+    acc = float(np.mean(pred == d.y))
+    missed = int(((d.y == 1) & (pred == 0)).sum())
+    print(f"\n{which}: accuracy {acc:.4f}, collapses classed safe {missed}")
+    assert acc >= 0.99
+
+
+def test_the_pipeline_uses_nothing_deprecated():
+    import warnings
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(120, 4))
+    y = (X[:, 0] + X[:, 3] > 0).astype(int)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        warnings.simplefilter("error", DeprecationWarning)
+        det = cs.SVMDetector(cs._pipeline(10.0, "scale").fit(X, y))
+        assert det.probability(X[:3]).shape == (3,)
+    assert det.svc.C == 10.0
+
+
+@pytest.fixture(scope="module")
+def pb_prober():
+    from bt_probe.probe_generate import PyBulletProber
+
+    with PyBulletProber() as prober:
+        yield prober
+
+
+def _pb_plan():
+    """Two collapsible probes: thin ice that gives way, thin ice too strong for the push."""
+    import dataclasses
+
+    plan = sample_plan(7, seed=1)
+    ice = next(p for p in plan if p.material == "thin_ice")
+    breaks = dataclasses.replace(ice, strength_scale=0.8, target_force=40.0)
+    holds = dataclasses.replace(ice, strength_scale=1.3, target_force=22.0)
+    return breaks, holds
+
+
+def test_fast_pybullet_prober_repeats_exactly(pb_prober):
+    breaks, holds = _pb_plan()
+    a1, b1, a2, b2 = (pb_prober.probe(p) for p in (breaks, holds, breaks, holds))
+    assert a1.collapsed and not b1.collapsed
+    # restored from the same snapshot: bit-identical, whatever ran in between
+    assert (a1.collapsed, a1.features) == (a2.collapsed, a2.features)
+    assert (b1.collapsed, b1.features) == (b2.collapsed, b2.features)
+    from bt_probe.materials import load_materials
+
+    with pytest.raises(ValueError, match="cannot change kind"):
+        pb_prober.world(True).backend.set_region_material(0, load_materials()["wood"])
+
+
+def test_fast_pybullet_probe_agrees_with_the_full_probestep(pb_prober):
+    from bt_probe.probe_generate import probe_full
+
+    breaks, _ = _pb_plan()
+    fast = pb_prober.probe(breaks)
+    full = probe_full(breaks, "pybullet", pb_prober.materials)
+    diff = np.array(fast.features) - np.array(full.features)
+    print(f"\nfast {fast.features}\nfull {full.features}\ndiff {diff}")
+    # A non-collapsible tile gives bit-identical features; a held tile differs a little: the
+    # fresh holding constraint of a restore is solved after the joint motors, the original
+    # one before them, which moves a release by a physics step or so (21 probes: labels all
+    # agree, max force within 1.7 N, displacements within 0.4 mm).
+    assert fast.collapsed == full.collapsed
+    assert abs(diff[0]) <= 0.1 * full.features[0] + 0.5  # N
+    assert np.all(np.abs(diff[1:3]) <= 1e-3)  # m
+    assert abs(diff[3]) <= 0.1 * abs(full.features[3]) + 1.0  # N
+
+
+def test_generate_gives_the_same_rows_for_any_number_of_workers():
+    from bt_probe.probe_generate import CHUNK, generate
+
+    plan = sample_plan(2 * CHUNK + 3, seed=4)
+    done: list[int] = []
+    parallel = generate(plan, "kinematic", workers=2, progress=done.append)
+    assert parallel == generate(plan, "kinematic", workers=1)
+    assert [r.params for r in parallel] == plan and done[-1] == len(plan)
