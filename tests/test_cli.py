@@ -49,8 +49,16 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], *needles: str)
 @pytest.mark.parametrize("name", sorted(BROKEN_ROBOTS))
 def test_broken_robot_file_is_one_line_exit_2_and_no_run_dir(name: str, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    proc = bt_probe("run", "--robot", str(DATA / "robots" / name), "--testbed", "flat",
-                    "--out", str(out), cwd=tmp_path)
+    proc = bt_probe(
+        "run",
+        "--robot",
+        str(DATA / "robots" / name),
+        "--testbed",
+        "flat",
+        "--out",
+        str(out),
+        cwd=tmp_path,
+    )
     assert_one_line_error(proc, name, BROKEN_ROBOTS[name])
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []
@@ -59,19 +67,21 @@ def test_broken_robot_file_is_one_line_exit_2_and_no_run_dir(name: str, tmp_path
 @pytest.mark.parametrize("name", sorted(BROKEN_TESTBEDS))
 def test_broken_testbed_file_is_one_line_exit_2_and_no_run_dir(name: str, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    proc = bt_probe("run", "--testbed", str(DATA / "testbeds" / name), "--out", str(out),
-                    cwd=tmp_path)
+    proc = bt_probe(
+        "run", "--testbed", str(DATA / "testbeds" / name), "--out", str(out), cwd=tmp_path
+    )
     assert_one_line_error(proc, name, BROKEN_TESTBEDS[name])
     assert not out.exists()
 
 
 def test_unknown_names_are_one_line_errors(tmp_path: Path) -> None:
-    assert_one_line_error(bt_probe("run", "--testbed", "nowhere", "--out", "r", cwd=tmp_path),
-                          "nowhere", "shipped")
-    assert_one_line_error(bt_probe("run", "no_such_tree", "--out", "r", cwd=tmp_path),
-                          "no_such_tree")
-    assert_one_line_error(bt_probe("run", "--backend", "warp", "--out", "r", cwd=tmp_path),
-                          "warp")
+    assert_one_line_error(
+        bt_probe("run", "--testbed", "nowhere", "--out", "r", cwd=tmp_path), "nowhere", "shipped"
+    )
+    assert_one_line_error(
+        bt_probe("run", "no_such_tree", "--out", "r", cwd=tmp_path), "no_such_tree"
+    )
+    assert_one_line_error(bt_probe("run", "--backend", "warp", "--out", "r", cwd=tmp_path), "warp")
     assert_one_line_error(bt_probe("run", "--seed", "x", cwd=tmp_path), "seed")
     assert not (tmp_path / "r").exists()
 
@@ -87,8 +97,9 @@ def test_out_dir_that_is_not_a_run_is_refused(tmp_path: Path) -> None:
 
 def test_run_writes_result_and_summary_line(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    proc = bt_probe("run", "--testbed", "double-collapse", "--out", str(out), "--seed", "3",
-                    cwd=tmp_path)
+    proc = bt_probe(
+        "run", "--testbed", "double-collapse", "--out", str(out), "--seed", "3", cwd=tmp_path
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("stopped:"), proc.stdout
     assert str(out / "result.json") in proc.stdout

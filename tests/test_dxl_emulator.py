@@ -1,13 +1,13 @@
 """The Protocol 2.0 servo emulator, driven by the real dynamixel_sdk alone; protocol unit tests.
 
-Each bus runs as its own process (`python -m bt_probe.dxl.emulator`), one per fixture scope:
-the SDK busy-waits and would fight an in-process emulator thread for the GIL. The client side
-of the conformance tests uses only dynamixel_sdk (and pyserial through it).
+Each bus runs as its own process (`python -m bt_probe.dxl.emulator`, started by
+`dxl_helpers`), one per fixture scope: the SDK busy-waits and would fight an in-process
+emulator thread for the GIL. The client side of the conformance tests uses only dynamixel_sdk
+(and pyserial through it).
 """
 
 from __future__ import annotations
 
-import select
 import subprocess
 import sys
 import time
@@ -17,6 +17,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 dxl = pytest.importorskip("dynamixel_sdk")
+
+from dxl_helpers import Client  # noqa: E402
+from dxl_helpers import signed as _signed  # noqa: E402
+from dxl_helpers import start_emulator as _start  # noqa: E402
+from dxl_helpers import stop_emulator as _stop  # noqa: E402
 
 from bt_probe.dxl import control_table as ct  # noqa: E402
 from bt_probe.dxl import protocol as p  # noqa: E402
@@ -159,46 +164,6 @@ def test_bus_in_process_reboot_and_fast_sync_read():
 # ------------------------------------------------------------------ the emulator process
 
 
-def _start(*args: str) -> tuple[subprocess.Popen, str]:
-    cmd = [sys.executable, "-m", "bt_probe.dxl.emulator", "--robot", "hexapod", *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ready, _, _ = select.select([proc.stdout], [], [], 20.0)
-    if not ready:
-        proc.kill()
-        pytest.fail("emulator did not print its pty path")
-    path = proc.stdout.readline().strip()
-    if not path.startswith("/dev/"):
-        proc.kill()
-        pytest.fail(f"emulator said {path!r}: {proc.stderr.read()}")
-    return proc, path
-
-
-class Client:
-    """An SDK port and packet handler on one emulator."""
-
-    def __init__(self, path: str) -> None:
-        self.port = dxl.PortHandler(path)
-        assert self.port.openPort() and self.port.setBaudRate(1_000_000)
-        self.ph = dxl.PacketHandler(2.0)
-
-    def read(self, sid: int, addr: int, size: int):
-        fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}
-        return fn[size](self.port, sid, addr)
-
-    def write(self, sid: int, addr: int, size: int, value: int):
-        fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}
-        return fn[size](self.port, sid, addr, value & ((1 << (8 * size)) - 1))
-
-
-def _stop(proc: subprocess.Popen) -> int:
-    proc.terminate()
-    try:
-        return proc.wait(5)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        return -9
-
-
 @pytest.fixture(scope="module")
 def bus():
     proc, path = _start()
@@ -231,11 +196,6 @@ def faulty():
     yield client
     client.port.closePort()
     assert _stop(proc) == 0
-
-
-def _signed(value: int, size: int) -> int:
-    bits = 8 * size
-    return value - (1 << bits) if value >> (bits - 1) else value
 
 
 def test_ping_every_servo_model_321(bus):

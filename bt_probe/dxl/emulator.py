@@ -16,6 +16,16 @@ Profile Velocity (Velocity Limit when 0; units 0.229 rev/min), Present Velocity 
 Moving is set while the distance exceeds Moving Threshold, and Present Current is a
 configurable load (mA, 3.36 mA per unit) while torque is on, 0 otherwise.
 
+Physics mode (``--physics pybullet``): the joints are a simulated robot's instead
+(`bt_probe.dxl.physics_link`, behind the `Joints` hook of `ServoBus`). Time is lock-step: each
+SYNC_WRITE or BULK_WRITE that writes Goal Position (address 116, or an indirect address mapped
+to it) applies every servo's goal as its joint target and advances the simulation by exactly
+one control period; nothing moves before the first one. Present Position, Velocity and Current
+are the simulation's, Realtime Tick is simulated time (ms), and so are the fault windows
+(``t=``, ``until=``: the walk's clock); the bus watchdog stays on the wall clock. A servo with
+torque off (or not in a position mode) goes limp in the simulation; freeze holds the joint and
+its Present Position where they were; load=MA still overrides Present Current.
+
 Deviation from the device, kept deliberately simple: when the bus watchdog expires (no
 instruction packet for this servo within Bus Watchdog x 20 ms while torque is on) the servo
 drops torque and Bus Watchdog reads 255 (the watchdog error); writing Bus Watchdog clears it.
@@ -44,8 +54,12 @@ e.g. ``id=12:silent@t=3``, ``id=5:hw=overload@t=2``, ``crc@p=0.1``, ``late=20@p=
 
 Run it as its own process: ``python -m bt_probe.dxl.emulator --robot hexapod [--baud B]
 [--wire-timing] [--fault SPEC ...]`` prints the pty path on the first line of stdout and serves
-until SIGINT or SIGTERM. (The SDK busy-waits; an emulator thread in the same process fights it
-for the GIL.)
+until SIGINT or SIGTERM (or, with ``--exit-on-close``, until the client that talked to it closes
+the pty). (The SDK busy-waits; an emulator thread in the same process fights it for the GIL.)
+Physics mode adds ``--physics pybullet --testbed TESTBED [--gait G] [--stance S]
+[--start-offset DX DY] [--truth-out FILE] [--gui]``: the robot stands where a walk with the same
+options starts (`bt_probe.gait.start_pose`), and FILE gets the ground truth (fall, collapses,
+body pose, simulated time) as JSON on exit, written atomically.
 """
 
 from __future__ import annotations
@@ -62,9 +76,14 @@ import time
 import tty
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
 
 from bt_probe.dxl import control_table as ct
 from bt_probe.dxl import protocol as p
+
+if TYPE_CHECKING:
+    from bt_probe.dxl.physics_link import PhysicsJoints
+    from bt_probe.robot_model import RobotDescription
 
 COUNTS_PER_REV = 4096
 VELOCITY_UNIT_RPM = 0.229
@@ -236,6 +255,13 @@ class Servo:
             out.append(self.mem[phys] if phys < ct.TABLE_SIZE else 0)
         return 0, bytes(out)
 
+    def touches(self, address: int, length: int, name: str) -> bool:
+        """Whether a write of `length` bytes at `address` reaches item `name` (via indirect too)."""
+        it = ct.BY_NAME[name]
+        return any(
+            it.address <= self._physical(a) < it.end for a in range(address, address + length)
+        )
+
     def write(self, address: int, data: bytes) -> int:
         """Apply a write if every byte of it is allowed; the error number (0 when done)."""
         if address < 0 or address + len(data) > ct.TABLE_SIZE or not data:
@@ -330,18 +356,76 @@ class Servo:
         self.position = max(-(2.0**31), min(2.0**31 - 1, self.position))
         if mode == 3:
             self.position = max(0.0, min(4095.0, self.position))
+        self._publish(speed, self.load_ma if load_ma is None else load_ma, frozen)
+
+    def sensed(
+        self,
+        now_ms: int,
+        position: float,
+        speed: float,
+        current_ma: float,
+        frozen: bool,
+        load_ma: float | None,
+    ) -> None:
+        """Physics mode: show a simulated joint's readings (counts, counts/s, mA).
+
+        A frozen servo keeps showing the position it had (its joint is held there too).
+        """
+        self.put("realtime_tick", now_ms % 32768)
+        if frozen:
+            speed = 0.0
+        else:
+            self.position = max(-(2.0**31), min(2.0**31 - 1, position))
+        self._publish(speed, current_ma if load_ma is None else load_ma, frozen)
+
+    def _publish(self, speed: float, load_ma: float, frozen: bool) -> None:
+        """Present Position/Velocity/Current and Moving from the joint state (counts/s, mA)."""
+        goal = self.get("goal_position")
         self.put("present_position", round(self.position))
         self.put("present_velocity", round(speed * 60.0 / COUNTS_PER_REV / VELOCITY_UNIT_RPM))
         moving = abs(goal - self.position) > self.get("moving_threshold") and self.torque
         self.mem[122] = 1 if (moving and not frozen) else 0
-        load = self.load_ma if load_ma is None else load_ma
-        current = round(load / CURRENT_UNIT_MA) if self.torque else 0
+        current = round(load_ma / CURRENT_UNIT_MA) if self.torque else 0
         limit = self.get("current_limit")
         self.put("present_current", max(-limit, min(limit, current)))
 
 
 Response = tuple[int | None, bytes]
 """(servo ID the response comes from, or None for a bus-level packet; the bytes)."""
+
+
+@dataclass(frozen=True)
+class JointGoal:
+    """What one servo asks of its joint for the next period (physics mode).
+
+    position: target (raw counts); speed: the profile's speed limit (counts/s, 0: none);
+    torque: whether the motor holds (False: the joint goes limp).
+    """
+
+    position: int
+    speed: float
+    torque: bool
+
+
+class Joints(Protocol):
+    """An external joint model behind the servos (physics mode; `bt_probe.dxl.physics_link`).
+
+    The bus hands it every servo's goal once per goal-position sync/bulk write and reads the
+    present values back; it owns the clock the servos report.
+    """
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s) since the model started."""
+        ...
+
+    def apply_goals(self, goals: dict[int, JointGoal]) -> None:
+        """Take the goals as joint targets and advance one control period."""
+        ...
+
+    def present(self, servo_id: int) -> tuple[float, float, float]:
+        """(position in raw counts, speed in counts/s, current in mA) of a servo's joint now."""
+        ...
 
 
 class ServoBus:
@@ -357,8 +441,12 @@ class ServoBus:
         load_ma: float = 0.0,
         seed: int = 0,
         clock: Callable[[], float] = time.monotonic,
+        joints: Joints | None = None,
     ) -> None:
-        """`servos`: IDs, or {ID: initial position count}; faults as `Fault`s or spec strings."""
+        """`servos`: IDs, or {ID: initial position count}; faults as `Fault`s or spec strings.
+
+        `joints`: an external joint model (physics mode); None for the built-in one.
+        """
         positions = dict(servos) if isinstance(servos, dict) else {i: 2048 for i in servos}
         self.servos: dict[int, Servo] = {}
         baud_code = {v: k for k, v in ct.BAUD_RATES.items()}.get(baud)
@@ -372,12 +460,13 @@ class ServoBus:
         self.wire_timing = wire_timing
         self.rng = random.Random(seed)
         self.clock = clock
+        self.joints = joints
         self.t0 = clock()
         self._last_step = self.t0
         for servo in self.servos.values():
             servo.last_heard = self.t0
         self.parser = p.PacketParser()
-        self.stats = {"packets": 0, "crc_errors": 0, "responses": 0}
+        self.stats = {"packets": 0, "crc_errors": 0, "responses": 0, "periods": 0}
 
     @classmethod
     def from_robot(cls, robot, **kwargs) -> ServoBus:
@@ -392,7 +481,9 @@ class ServoBus:
     # -- time, faults ------------------------------------------------------------------------
 
     def elapsed(self, now: float | None = None) -> float:
-        """Seconds since the bus started."""
+        """Seconds on the faults' clock: since the bus started, or simulated (physics mode)."""
+        if self.joints is not None:
+            return self.joints.time
         return (self.clock() if now is None else now) - self.t0
 
     def _active(self, kind: str, servo_id: int | None, elapsed: float) -> list[Fault]:
@@ -403,13 +494,17 @@ class ServoBus:
         el = self.elapsed() if elapsed is None else elapsed
         return bool(self._active("silent", servo_id, el))
 
-    def step(self, now: float | None = None) -> None:
-        """Advance the joint models, fire due faults and run the bus watchdogs."""
+    def step(self, now: float | None = None, idle: bool = False) -> None:
+        """Advance the joint models, fire due faults and run the bus watchdogs.
+
+        `idle`: a call between packets. In physics mode the readings are then left as they
+        are: they change only with a physics period or a packet, and both publish them.
+        """
         now = self.clock() if now is None else now
         dt = max(0.0, now - self._last_step)
         self._last_step = now
-        el = now - self.t0
-        now_ms = int(el * 1000)
+        el = self.elapsed(now)
+        now_ms = round(el * 1000) if self.joints is not None else int(el * 1000)
         for sid, servo in self.servos.items():
             for k, f in enumerate(self.faults):
                 if f.kind == "hw" and f.hits(sid) and f.active(el) and k not in servo.fired:
@@ -425,9 +520,39 @@ class ServoBus:
                 servo.watchdog_error = True
                 servo.mem[64] = 0
                 servo.mem[98] = WATCHDOG_ERROR
+            if idle and self.joints is not None:
+                continue
             frozen = bool(self._active("freeze", sid, el))
             loads = self._active("load", sid, el)
-            servo.step(dt, now_ms, frozen, float(loads[-1].value) if loads else None)
+            load = float(loads[-1].value) if loads else None
+            if self.joints is not None:
+                servo.sensed(now_ms, *self.joints.present(sid), frozen, load)
+            else:
+                servo.step(dt, now_ms, frozen, load)
+
+    def _advance_physics(self) -> None:
+        """Physics mode: every servo's goal to its joint, then one control period of physics.
+
+        Called from a write handler, after `handle` has fired due faults and run the
+        watchdogs, so a servo that has just lost torque is limp for this period. A frozen
+        servo's joint is held at the position it shows; a servo with torque off, or in a mode
+        other than position control (3, 4, 5), goes limp.
+        """
+        if self.joints is None:
+            return
+        el = self.elapsed()
+        goals: dict[int, JointGoal] = {}
+        for sid, servo in self.servos.items():
+            frozen = bool(self._active("freeze", sid, el))
+            limit = servo.get("profile_velocity") or servo.get("velocity_limit")
+            goals[sid] = JointGoal(
+                round(servo.position) if frozen else servo.get("goal_position"),
+                limit * VELOCITY_UNIT_RPM / 60.0 * COUNTS_PER_REV,
+                servo.torque and servo.mem[11] in (3, 4, 5),
+            )
+        self.joints.apply_goals(goals)
+        self.stats["periods"] += 1
+        self.step(self.clock())
 
     # -- packets -----------------------------------------------------------------------------
 
@@ -442,7 +567,7 @@ class ServoBus:
         """Answer one parsed packet (or CRC mismatch)."""
         now = self.clock()
         self.step(now)
-        el = now - self.t0
+        el = self.elapsed(now)
         if isinstance(pkt, p.CrcMismatch):
             self.stats["crc_errors"] += 1
             servo = self.servos.get(pkt.id)
@@ -625,11 +750,15 @@ class ServoBus:
         step = 1 + length
         if length == 0 or len(rest) % step:
             return []
+        goal = False
         for k in range(0, len(rest), step):
             servo = self.servos.get(rest[k])
             if servo is not None:
                 servo.write(address, rest[k + 1 : k + step])
+                goal = goal or servo.touches(address, length, "goal_position")
         self._rekey()
+        if goal:
+            self._advance_physics()
         return []
 
     def _bulk_entries(self, pkt: p.Packet) -> list[tuple[int, int, int]]:
@@ -655,6 +784,7 @@ class ServoBus:
         if pkt.id != p.BROADCAST_ID:
             return []
         prm, k = pkt.params, 0
+        goal = False
         while k + 5 <= len(prm):
             sid, address, length = prm[k], p.u16(prm, k + 1), p.u16(prm, k + 3)
             data = prm[k + 5 : k + 5 + length]
@@ -663,8 +793,11 @@ class ServoBus:
             servo = self.servos.get(sid)
             if servo is not None and length:
                 servo.write(address, data)
+                goal = goal or servo.touches(address, length, "goal_position")
             k += 5 + length
         self._rekey()
+        if goal:
+            self._advance_physics()
         return []
 
     # -- the wire ----------------------------------------------------------------------------
@@ -695,9 +828,17 @@ class ServoBus:
         return any(self.rng.random() < f.p for f in self._active(kind, sid, el))
 
     def serve(
-        self, port: PtyPort, should_stop: Callable[[], bool] = lambda: False, poll: float = 0.002
+        self,
+        port: PtyPort,
+        should_stop: Callable[[], bool] = lambda: False,
+        poll: float = 0.002,
+        stop_on_hangup: bool = False,
     ) -> None:
-        """Answer packets arriving on `port` until `should_stop()` is true."""
+        """Answer packets arriving on `port` until `should_stop()` is true.
+
+        `stop_on_hangup`: also return when the client closes the pty after it has sent a
+        packet (only seen when the port does not hold the slave side itself).
+        """
         while not should_stop():
             try:
                 ready, _, _ = select.select([port.master], [], [], poll)
@@ -709,12 +850,14 @@ class ServoBus:
                 except (BlockingIOError, InterruptedError):
                     data = b""
                 except OSError:
+                    if stop_on_hangup and self.stats["packets"]:
+                        return  # the client that talked to us has closed the pty
                     time.sleep(poll)  # EIO while no client holds the slave open
                     continue
                 if data:
                     self.transmit(self.feed(data), port.write)
                     continue
-            self.step()
+            self.step(idle=True)
 
 
 def _reboot(bus: ServoBus, pkt: p.Packet) -> list[Response]:
@@ -757,6 +900,13 @@ class PtyPort:
         tty.setraw(self.master)
         self.path = os.ttyname(self.slave)
 
+    def release_slave(self) -> None:
+        """Close this side's slave descriptor, so a client closing the pty is seen (EIO)."""
+        if self.slave >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self.slave)
+            self.slave = -1
+
     def write(self, data: bytes) -> None:
         """Send bytes to the client."""
         view = memoryview(data)
@@ -767,8 +917,9 @@ class PtyPort:
     def close(self) -> None:
         """Close both ends."""
         for fd in (self.master, self.slave):
-            with contextlib.suppress(OSError):
-                os.close(fd)
+            if fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
 
     def __enter__(self) -> PtyPort:
         return self
@@ -794,29 +945,85 @@ def main(argv: list[str] | None = None) -> int:
         "--fault", action="append", default=[], metavar="SPEC", help="e.g. id=12:silent@t=3"
     )
     ap.add_argument("--load", type=float, default=0.0, help="load current (mA) on every servo")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the fault dice")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the fault dice (and the sim)")
+    phys = ap.add_argument_group(
+        "physics mode",
+        "the joints are a simulated robot's; one control period per goal-position sync write",
+    )
+    phys.add_argument("--physics", choices=("pybullet",), help="simulate the robot's joints")
+    phys.add_argument("--testbed", help="shipped testbed name or file (default experiment-a)")
+    phys.add_argument("--gait", choices=("forward", "backward"), help="walk direction (start)")
+    phys.add_argument("--stance", choices=("symmetric", "asymmetric"), help="start stance")
+    phys.add_argument(
+        "--start-offset",
+        nargs=2,
+        type=float,
+        default=(0.0, 0.0),
+        metavar=("DX", "DY"),
+        help="shift of the start pose (m), as the walk's",
+    )
+    phys.add_argument("--truth-out", metavar="FILE", help="ground truth JSON, written on exit")
+    phys.add_argument("--gui", action="store_true", help="show the simulation (PyBullet GUI)")
+    ap.add_argument(
+        "--exit-on-close",
+        action="store_true",
+        help="end when the client that talked to the bus closes the pty",
+    )
     args = ap.parse_args(argv)
 
     from bt_probe.errors import BtProbeError
     from bt_probe.robot_model import load_robot
 
+    def fail(message: str) -> int:
+        print(f"error: {message}", file=sys.stderr)
+        return 2
+
     try:
         faults = [Fault.parse(s) for s in args.fault]
         robot = load_robot(args.robot)
     except (FaultSpecError, BtProbeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return fail(str(exc))
     if args.baud <= 0:
-        print(f"error: --baud must be positive, got {args.baud}", file=sys.stderr)
-        return 2
-    bus = ServoBus.from_robot(
-        robot,
-        faults=faults,
-        baud=args.baud,
-        wire_timing=args.wire_timing,
-        load_ma=args.load,
-        seed=args.seed,
-    )
+        return fail(f"--baud must be positive, got {args.baud}")
+    physics_only = {
+        "--testbed": args.testbed is not None,
+        "--gait": args.gait is not None,
+        "--stance": args.stance is not None,
+        "--start-offset": tuple(args.start_offset) != (0.0, 0.0),
+        "--truth-out": args.truth_out is not None,
+        "--gui": args.gui,
+    }
+    if args.physics is None and any(physics_only.values()):
+        named = ", ".join(k for k, v in physics_only.items() if v)
+        return fail(f"{named} needs --physics")
+    if args.physics is not None and args.load:
+        return fail(
+            "--load has no meaning with --physics (current comes from the simulation; "
+            "--fault load=MA overrides it)"
+        )
+    joints = None
+    if args.physics is not None:
+        try:
+            joints = _physics_joints(robot, args)
+        except BtProbeError as exc:
+            return fail(str(exc))
+        bus = ServoBus(
+            joints.initial_positions(),
+            faults=faults,
+            baud=args.baud,
+            wire_timing=args.wire_timing,
+            seed=args.seed,
+            joints=joints,
+        )
+    else:
+        bus = ServoBus.from_robot(
+            robot,
+            faults=faults,
+            baud=args.baud,
+            wire_timing=args.wire_timing,
+            load_ma=args.load,
+            seed=args.seed,
+        )
     stop = {"flag": False}
 
     def _on_signal(signum: int, frame: object) -> None:
@@ -824,10 +1031,38 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, _on_signal)
     signal.signal(signal.SIGTERM, _on_signal)
-    with PtyPort() as port:
-        print(port.path, flush=True)
-        bus.serve(port, lambda: stop["flag"])
+    try:
+        with PtyPort() as port:
+            print(port.path, flush=True)
+            if args.exit_on_close:
+                port.release_slave()
+            bus.serve(port, lambda: stop["flag"], stop_on_hangup=args.exit_on_close)
+    finally:
+        if joints is not None:
+            joints.close()
+            if args.truth_out:
+                from bt_probe.dxl.physics_link import write_json_atomic
+
+                write_json_atomic(args.truth_out, joints.truth_record())
     return 0
+
+
+def _physics_joints(robot: RobotDescription, args: argparse.Namespace) -> PhysicsJoints:
+    """The simulated robot for physics mode, standing where the walk will start.
+
+    The emulator's entry point is a runner-layer program (it joins a backend to the servos),
+    so it may import a backend; the core (`bt_probe.dxl`, `physics_link` included) never does:
+    PyBullet is imported here, lazily, only when physics mode is asked for.
+    """
+    from bt_probe.backends.pybullet_sim import PyBulletBackend
+    from bt_probe.dxl.physics_link import PhysicsJoints
+    from bt_probe.gait import start_pose
+    from bt_probe.testbed import load_testbed
+
+    testbed = load_testbed(args.testbed or "experiment-a")
+    start = start_pose(robot, testbed, args.gait, args.stance, tuple(args.start_offset))
+    backend = PyBulletBackend(testbed, seed=args.seed, gui=args.gui)
+    return PhysicsJoints(robot, backend, start)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,65 @@
+"""One servo as a joint of the robot: its bus ID, its place in the robot and its units.
+
+The robot description gives each joint `servo_id`, `direction`, `zero` and `kt`; this is the
+one place they turn raw servo units into SI and back:
+
+    raw = zero + direction * q * 4096 / (2π)        (position counts <-> joint angle, rad)
+    tau = direction * kt * current * 3.36e-3        (Present Current units -> N·m)
+
+The calibration of the force estimate (`torque_gain`, `torque_offset`) is the Robot's, on top.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from bt_probe.robot_model import JointSpec, RobotDescription
+
+COUNTS_PER_REV = 4096
+COUNTS_PER_RAD = COUNTS_PER_REV / (2.0 * math.pi)
+#: Present Current unit of the MX-106(2.0) (A).
+CURRENT_UNIT_A = 3.36e-3
+#: Present Velocity / Profile Velocity unit (rad/s): 0.229 rev/min.
+VELOCITY_UNIT_RAD_S = 0.229 * 2.0 * math.pi / 60.0
+#: Profile Acceleration unit (rad/s²): 214.577 rev/min².
+ACCELERATION_UNIT_RAD_S2 = 214.577 * 2.0 * math.pi / 3600.0
+
+
+@dataclass(frozen=True)
+class ServoJoint:
+    """One joint as the bus sees it: its servo, where it sits in the robot, its calibration."""
+
+    servo_id: int
+    leg: str
+    joint: str
+    leg_index: int
+    joint_index: int
+    spec: JointSpec
+
+    def raw(self, q: float) -> int:
+        """Goal position (counts) for joint angle `q` (rad)."""
+        return round(self.spec.zero + self.spec.direction * q * COUNTS_PER_RAD)
+
+    def angle(self, raw: int) -> float:
+        """Joint angle (rad) at position `raw` (counts)."""
+        return self.spec.direction * (raw - self.spec.zero) / COUNTS_PER_RAD
+
+    def torque(self, current: int) -> float:
+        """Joint torque (N·m) from Present Current (signed raw units)."""
+        return self.spec.direction * self.spec.kt * current * CURRENT_UNIT_A
+
+    @property
+    def raw_limits(self) -> tuple[int, int]:
+        """The joint limits in counts, low first."""
+        a, b = self.raw(self.spec.lower), self.raw(self.spec.upper)
+        return min(a, b), max(a, b)
+
+
+def servo_joints(robot: RobotDescription) -> list[ServoJoint]:
+    """Every joint of `robot` as a ServoJoint, leg by leg, proximal first (the bus order)."""
+    return [
+        ServoJoint(j.servo_id, leg.name, j.name, li, ji, j)
+        for li, leg in enumerate(robot.legs)
+        for ji, j in enumerate(leg.joints)
+    ]
