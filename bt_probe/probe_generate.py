@@ -126,6 +126,24 @@ class _Posed(ProbeStep):
         yield  # a generator like the method it replaces
 
 
+def run_push(
+    step: ProbeStep, robot: Robot, index: int, point: np.ndarray, p: ProbeParams
+) -> ProbeProfile:
+    """Run ProbeStep's own push (and hold) of foot `index` on `point` to `p`'s target force,
+    one control period at a time on `robot`; the recorded force/displacement profile."""
+    step.robot = robot
+    profile = ProbeProfile()
+    push = step.push(index, point, p.target_force, profile)
+    for _ in range(MAX_TICKS):
+        try:
+            next(push)
+        except StopIteration:
+            return profile
+        robot.apply()
+        robot.step()
+    raise RunError(f"{p.material}: the push did not end in {MAX_TICKS} ticks")
+
+
 class KinematicProber:
     """Probe after probe on the kinematic backend, each from the same posed state."""
 
@@ -152,18 +170,7 @@ class KinematicProber:
         r.backend.testbed = probe_testbed(self.point_xy, material, self.materials)
         r.backend.collapsed = np.zeros(1, dtype=bool)
         r.backend.events = []
-        self.step.robot = r
-        profile = ProbeProfile()
-        push = self.step.push(self.index, self.point, p.target_force, profile)
-        for _ in range(MAX_TICKS):
-            try:
-                next(push)
-            except StopIteration:
-                break
-            r.apply()
-            r.step()
-        else:
-            raise RunError(f"{p.material}: the push did not end in {MAX_TICKS} ticks")
+        profile = run_push(self.step, r, self.index, self.point, p)
         return ProbeRow(p, bool(r.backend.truth().collapses), noisy_features(profile, p))
 
 
@@ -270,19 +277,7 @@ class PyBulletProber:
         w = self.world(material.collapsible)
         w.restore()
         w.backend.set_region_material(0, material)
-        r = w.robot
-        self.step.robot = r
-        profile = ProbeProfile()
-        push = self.step.push(w.index, w.point, p.target_force, profile)
-        for _ in range(MAX_TICKS):
-            try:
-                next(push)
-            except StopIteration:
-                break
-            r.apply()
-            r.step()
-        else:
-            raise RunError(f"{p.material}: the push did not end in {MAX_TICKS} ticks")
+        profile = run_push(self.step, w.robot, w.index, w.point, p)
         return ProbeRow(p, bool(w.backend.truth().collapses), noisy_features(profile, p))
 
     def close(self) -> None:
