@@ -48,6 +48,9 @@ bench: venv
 	$(PY) bench/bench_geometry.py
 	$(PY) bench/bench_walk.py
 	$(PY) bench/bench_tree.py
+	$(PY) bench/bench_svm.py
+	$(PY) bench/bench_pybullet.py
+	$(PY) bench/bench_servo_bus.py
 
 # The paper's three experiments (Sec. VII) on PyBullet, one after another (about an hour and a
 # half on one core); each writes summary.json and summary.md beside its runs.
