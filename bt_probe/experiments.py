@@ -569,11 +569,12 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
         "Mean probe force (N) and CoM-to-probe-point distance (cm), left / right; the paper's "
         "Table I beside. Target: what ProbeStep aimed for (0.9 x the largest load the foot can "
         "take at the CoM's position, capped by motion.probe_force); probes: sound probes per "
-        "side; outcomes: how the runs ended.",
+        "side; out of reach: probe points refused before the foot lifted (the alternative "
+        "10 cm behind was probed instead); outcomes: how the runs ended.",
         "",
         "| gait | force L / R | paper | distance L / R | paper | target L / R | probes L / R "
-        "| outcomes |",
-        "|---|---|---|---|---|---|---|---|",
+        "| out of reach L / R | outcomes |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for key, row in table.items():
         paper = PAPER["C"][key]
@@ -586,7 +587,8 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
             f"{_cm(right['mean_distance_m'], unit=False)} "
             f"| {paper['distance'][0]:.1f} / {paper['distance'][1]:.1f} "
             f"| {_n(left['mean_target_force_n'])} / {_n(right['mean_target_force_n'])} "
-            f"| {left['probes']} / {right['probes']} | {outcomes} |"
+            f"| {left['probes']} / {right['probes']} "
+            f"| {left['unreachable']} / {right['unreachable']} | {outcomes} |"
         )
     md += ["", "Checks:", ""] + [
         f"- {name}: {'yes' if ok else 'NO'}" for name, ok in summary["checks"].items()
@@ -599,18 +601,23 @@ def c_table(
 ) -> dict[str, dict[str, Any]]:
     """Table I from runs (label starting with "GAIT STANCE", outcome, record): per gait and
     stance, the number of sound probes, their mean maximum force (the first probe feature)
-    and mean CoM-to-probe-point distance, for the left and the right probing leg. Collapsed
-    probes are left out (none on level ground)."""
+    and mean CoM-to-probe-point distance, for the left and the right probing leg, and how many
+    probe points ProbeStep refused as out of reach. Collapsed, untested and refused probes
+    are left out of the means (no collapse on level ground)."""
     table: dict[str, Any] = {}
     for gait, stance in COMBOS:
         key = f"{gait} {stance}"
         mine = [(o, rec) for label, o, rec in results if label.startswith(key + " ")]
-        probes = [p for _, rec in mine for p in rec["probes"] if not p["collapsed"]]
+        every = [p for _, rec in mine for p in rec["probes"]]
+        probes = [p for p in every if p.get("outcome", "held") == "held" and not p["collapsed"]]
         row: dict[str, Any] = {"outcomes": [o for o, _ in mine]}
         for side, leg in (("left", left), ("right", right)):
             these = [p for p in probes if p["leg"] == leg]
             row[side] = {
                 "probes": len(these),
+                "unreachable": sum(
+                    1 for p in every if p["leg"] == leg and p.get("outcome") == "unreachable"
+                ),
                 "mean_force_n": _mean([p["features"][0] for p in these]),
                 "mean_target_force_n": _mean([p["target_force_n"] for p in these]),
                 "mean_distance_m": _mean([p["com_to_probe_m"] for p in these]),

@@ -301,7 +301,14 @@ def test_c_table_means_per_side() -> None:
         (
             "forward asymmetric run 1",
             "crossed",
-            {"probes": [probe("FL", 60, 0.6), probe("FR", 5, 0.5, True)]},
+            {
+                "probes": [
+                    probe("FL", 60, 0.6),
+                    probe("FR", 5, 0.5, True),
+                    # refused before the foot lifted: no features, counted apart
+                    {**probe("FR", 0, 0.64), "features": [], "outcome": "unreachable"},
+                ]
+            },
         ),
         ("forward symmetric run 0", "timeout", {"probes": [probe("FR", 30, 0.3)]}),
     ]
@@ -310,11 +317,13 @@ def test_c_table_means_per_side() -> None:
     assert fa["outcomes"] == ["crossed", "crossed"]
     assert fa["left"] == {
         "probes": 2,
+        "unreachable": 0,
         "mean_force_n": 50.0,
         "mean_target_force_n": 51.0,
         "mean_distance_m": 0.5,
     }
     assert fa["right"]["probes"] == 1 and fa["right"]["mean_force_n"] == 50.0  # collapsed out
+    assert fa["right"]["unreachable"] == 1
     assert table["forward symmetric"]["left"]["mean_force_n"] is None
     assert table["backward asymmetric"]["outcomes"] == []
 
