@@ -39,8 +39,11 @@ last `RetryBudget.window` cycles needed a retry ("unreliable bus"). If the retry
 each servo that failed is read alone, in bus order, after the input has been drained; the
 first that fails alone is named ("no answer", "late answer (52 ms after the read; ...)",
 "corrupt status packet", ...). If every one answers alone, the first that failed in the group
-read is named. A lost port is a fault at once. So a stray byte or one late or lost packet is
-recovered; a servo that stays silent, late or corrupt is a fault in the cycle it starts.
+read is named. A lost port is a fault at once. Stray bytes before a status packet (the SDK
+skips them silently; the bus counts what it read against the packet it got, see
+`servo_bus.CountingPortHandler`) fail that servo's answer like a corrupt one: noise on the
+bus. So one stray, late or lost packet is recovered; a servo that stays silent, late, corrupt
+or noisy is a fault in the cycle it starts. (FAST_SYNC_READ answers are not counted.)
 
 Clock (`time`): the Realtime Tick (ms, wraps at 32768) of the first servo in the block,
 unwrapped, in seconds since the end of the bring-up. On hardware that is real time; the
@@ -575,7 +578,8 @@ class ServoBackend:
                     away = abs(j.angle(goal) - j.angle(r.position))
                     raise self._fault(
                         j,
-                        f"position frozen at {j.angle(r.position):+.3f} rad for {n} cycles "
+                        f"position frozen at {j.angle(r.position):+.3f} rad for {n} "
+                        f"cycle{'s' if n != 1 else ''} "
                         f"while the goal is {away:.3f} rad away",
                     )
 

@@ -200,6 +200,30 @@ def latency_timer(port: str) -> int | None:
 T = TypeVar("T")
 
 
+class CountingPortHandler(dxl.PortHandler):
+    """The SDK's port, counting the bytes read from it.
+
+    The SDK's receive skips any bytes before a packet's header without a word; counting what
+    it read against the length of the packet it returned tells stray bytes on the bus."""
+
+    bytes_in = 0
+
+    def readPort(self, length: int) -> Any:  # noqa: N802 - the SDK's name
+        data = super().readPort(length)
+        self.bytes_in += len(data)
+        return data
+
+
+def status_length(data: bytes, length: int) -> int:
+    """Bytes on the wire of a status packet carrying `data` (`length` bytes): byte stuffing
+    adds one byte for every FF FF FD in the parameters."""
+    return STATUS_BYTES + length + bytes(data).count(b"\xff\xff\xfd")
+
+
+def stray_problem(extra: int) -> str:
+    return f"{extra} stray byte{'s' if extra != 1 else ''} before its status packet"
+
+
 class Bus:
     """A Protocol 2.0 bus on one serial port (opened by `open`, released by `close`)."""
 
@@ -225,7 +249,7 @@ class Bus:
 
     def open(self) -> None:
         """Open the port at `baud`; RunError "PORT: cannot open serial port: why" if not."""
-        handler = dxl.PortHandler(self.port_name)
+        handler = CountingPortHandler(self.port_name)
         if handler.getCFlagBaud(self.baud) <= 0:
             raise RunError(
                 f"{self.port_name}: baud rate {self.baud} is not one the SDK can set "
@@ -354,6 +378,7 @@ class Bus:
                 self.port.is_using = False
                 return None, 0, self._problem(result)
             deadline = self._unicast_deadline(14, STATUS_BYTES + length, margin)
+            before = self.port.bytes_in
             rx, result, error = self._receive(servo_id, deadline)
             if rx is None and result == dxl.COMM_RX_TIMEOUT and patience > 0:
                 timeout_ms = (deadline - sent) * 1000.0
@@ -365,6 +390,9 @@ class Bus:
             if rx is None:
                 return None, 0, self._problem(result)
             data = bytes(rx[9 : 9 + length])
+            extra = self.port.bytes_in - before - status_length(data, length)
+            if extra > 0:
+                return None, error, stray_problem(extra)
             if error & 0x7F:
                 return data, error, f"status error: {status_error_text(error)}"
             if len(data) < length:
@@ -469,9 +497,13 @@ class Bus:
             if self.port.ser.in_waiting < per:
                 self._wait_for(min(WAIT_BATCH, n - k) * per, deadline)
             self._arm(deadline)
+            before = self.port.bytes_in
             data, result, error = self.ph.readRx(self.port, sid, length)
+            extra = self.port.bytes_in - before - status_length(bytes(data), length)
             if result != OK:
                 out[sid] = Answer(sid, problem=self._problem(result))
+            elif extra > 0:
+                out[sid] = Answer(sid, problem=stray_problem(extra))
             elif error & 0x7F:
                 out[sid] = Answer(sid, problem=f"status error: {status_error_text(error)}")
             elif len(data) < length:

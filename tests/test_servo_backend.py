@@ -10,10 +10,10 @@ which the backend's clock started (`clock.zero_tick`).
 What the tests expect (the backend's retry policy, `backends/servo.py`): a fault that shows
 in a reading (hardware error, voltage, temperature, load) is found in the first cycle after
 its onset; a servo that stays silent, late, dropped or corrupt fails the group read and its
-retry in that cycle and is named by the read alone; a stray byte before a status packet is
-skipped by the SDK's header search, so it is no fault at all; a frozen joint is found once
-its goal has moved `freeze_error` away and it has stood still for `freeze_cycles` cycles
-(so later than two cycles by construction: the test says how much).
+retry in that cycle and is named by the read alone, and so is one whose status packets come
+after stray bytes; a frozen joint is found once its goal has moved `freeze_error` away and it
+has stood still for `freeze_cycles` cycles (the test uses 1 cycle and 0.005 rad: within two
+cycles of the onset; a robot keeps the defaults).
 """
 
 from __future__ import annotations
@@ -291,6 +291,7 @@ FAULTS = [
     ("id=31:crc", 31, "corrupt status packet", {31}),
     ("id=45:drop", 45, "no answer", {45}),
     ("id=23:late=50", 23, "late answer", {23}),
+    ("id=23:stray", 23, "stray byte", set()),
     ("id=15:load=6000", 15, "torque 9.60 N·m over the joint's effort 8.4 N·m", set()),
 ]
 
@@ -321,29 +322,20 @@ def test_fast_sync_read_walks_and_names_a_missing_block():
 
 
 @pytest.mark.slow
-def test_frozen_joints_are_found_once_a_goal_moves_away():
-    # every joint freezes; a freeze shows only once a goal moves away from the frozen reading:
-    # the walk moves some joint at 0.1 rad/s or more, so a goal is 0.005 rad away within 1-2
-    # cycles, and then it takes 2 cycles standing still (4 cycles from the onset, measured)
-    freeze = {"freeze_error": 0.005, "freeze_cycles": 2}
+def test_frozen_joints_are_found_within_two_cycles():
+    # every joint freezes mid-walk; a freeze shows once a goal moves away from the frozen
+    # reading, and the walk always moves some joint (posing alone turns joints at 0.1 rad/s
+    # or more), so with a 0.005 rad threshold and one still cycle it is found within two
+    # cycles (one, measured). The emulator's joints never stick; on a robot keep the defaults
+    # (0.1 rad, 5 cycles), or stiction under load reads as a freeze (measured here with 2
+    # cycles: 4 cycles from the onset).
+    freeze = {"freeze_error": 0.005, "freeze_cycles": 1}
     with emulator("--fault", f"freeze@t={FAULT_T}") as (_, path):
         result, record, backend = walk(path, **freeze)
         assert result.outcome == "fault", record["reason"]
         assert re.match(r"servo \d+ \(\w+ \w+\): position frozen at [+-]\d", record["reason"])
-        assert "for 2 cycles while the goal is" in record["reason"]
-        assert_found_promptly(backend, within=freeze["freeze_cycles"] + 3)
-        assert_safe(path)
-
-
-@pytest.mark.slow
-def test_stray_bytes_are_skipped_no_retry_no_fault():
-    with emulator("--fault", f"id=23:stray@t={FAULT_T}") as (_, path):
-        result, record, backend = walk(path, max_time=FAULT_T)  # ends about 1 s after onset
-        assert result.outcome == "timeout" and record["backend_fault"] is None, record["reason"]
-        # no retry is needed for the garbage itself; allow one for a busy test machine
-        assert backend.stats["retries"] <= 1
-        onset = FAULT_T - backend.clock.zero_tick / 1000.0
-        assert sum(1 for _, t, _ in backend.history if t >= onset) > 10  # walked on through it
+        assert "for 1 cycle while the goal is" in record["reason"]
+        assert_found_promptly(backend, within=2)
         assert_safe(path)
 
 
