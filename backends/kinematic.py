@@ -29,6 +29,9 @@ STAND_BAND = 1e-3
 #: Standing this long over a collapsed patch or off the platform is a fall (s). A probing
 #: foot only passes through the surface level; a stepping foot stays there.
 STAND_TIME = 0.25
+#: A foot that went down by more than this over the last period was being pushed into the
+#: ground (probing) when its patch gave way; the PyBullet backend's rule (m).
+PROBING_STEP = 1e-4
 
 
 class KinematicBackend:
@@ -46,6 +49,7 @@ class KinematicBackend:
         self.events: list[CollapseEvent] = []
         self.fell: str | None = None
         self.loads = np.zeros(0)
+        self._last_z: np.ndarray | None = None
 
     @property
     def time(self) -> float:
@@ -90,21 +94,26 @@ class KinematicBackend:
 
     def _settle(self) -> None:
         feet = self.feet_world()
+        descent = np.zeros(len(feet)) if self._last_z is None else self._last_z - feet[:, 2]
+        self._last_z = feet[:, 2].copy()
         xy = feet[:, :2]
         solid, k_ground = self._ground(xy)
         k = 1.0 / (1.0 / self.leg_k + 1.0 / k_ground)
         depth = -feet[:, 2]  # below the surface > 0; a foot above it is engaged only by sag
         for _ in range(len(self.testbed.regions) + 1):
             loads = _spring_equilibrium(self.body.xy, xy, k, depth, solid, self.robot.weight)
-            broke = self._check_collapse(loads, xy)
+            broke = self._check_collapse(loads, xy, descent)
             if broke is None:
                 break
             solid[broke] = False
         self.loads = loads
         self._check_fall(feet, solid, loads)
 
-    def _check_collapse(self, loads: np.ndarray, xy: np.ndarray) -> int | None:
-        """Latch the first collapsible patch loaded past its strength; the foot on it."""
+    def _check_collapse(self, loads: np.ndarray, xy: np.ndarray, descent: np.ndarray) -> int | None:
+        """Latch the first collapsible patch loaded past its strength; the foot on it.
+
+        The foot was probing when it was being driven down (`descent` over the last period
+        over PROBING_STEP), as the PyBullet backend tells a probe from a step."""
         region = self.testbed.region_index(xy)
         for i in np.flatnonzero(loads > 0.0):
             r = int(region[i])
@@ -112,7 +121,8 @@ class KinematicBackend:
                 continue
             self.collapsed[r] = True
             leg = self.robot.legs[i].name
-            self.events.append(CollapseEvent(self._time, r, leg, float(loads[i]), True))
+            probing = bool(descent[i] > PROBING_STEP)
+            self.events.append(CollapseEvent(self._time, r, leg, float(loads[i]), probing))
             return int(i)
         return None
 

@@ -96,6 +96,8 @@ def test_plain_walk_falls_on_experiment_a(walk):
     assert result["collapses_encountered"] >= 1
     assert result["collapses_detected"] == 0
     assert [a["kind"] for a in result["alerts"]] == ["fall"]
+    # a stepping foot broke it, not a probing one (the truth tells them apart)
+    assert not any(e["probing"] for e in record["collapses"])
 
 
 @pytest.mark.slow
