@@ -18,9 +18,6 @@ It writes ``bench/results/geometry.json`` and prints a table. A bench never asse
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import sys
 import time
 import warnings
@@ -32,6 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from bench_common import machine, write_result  # noqa: E402
 from test_geometry import (  # noqa: E402
     ConvexReference,
     classify,
@@ -126,18 +124,9 @@ def main() -> None:
         "favourable_point_us_by_outcome": {k: round(v, 2) for k, v in fp_per.items()},
         "cvxpy_statuses": dict(statuses),
         "repeats": {"favourable_point": args.repeats, "solvers": args.solver_repeats},
-        "machine": {
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "cpu": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(),
-        },
+        "machine": machine(),
     }
-    out = ROOT / "bench" / "results" / "geometry.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(out)
+    out = write_result("geometry", result)
 
     print(f"favourable point on {len(cases)} hexapod cases (µs per call)")
     print(f"  {'favourable_point':<22}{fp_us:>10.1f}")

@@ -30,9 +30,7 @@ machine, and mind the load averages recorded with them.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import resource
 import statistics
 import sys
@@ -40,7 +38,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from bench_common import machine, write_result
 
 from bt_probe import runner
 from bt_probe.backends import pybullet_sim
@@ -186,21 +184,9 @@ def main() -> None:
             "after_baseline_mib": rss_after_baseline,
             "walk_rise_mib": round(rss_after_walk - rss_imports, 1),
         },
-        "machine": {
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "pybullet_api": pb.getAPIVersion(),
-            "cpu": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(),
-            "load_average_before": [round(x, 2) for x in load_before],
-            "load_average_after": [round(x, 2) for x in os.getloadavg()],
-        },
+        "machine": machine(load_before, pybullet_api=str(pb.getAPIVersion())),
     }
-    out = ROOT / "bench" / "results" / "pybullet.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(out)
+    out = write_result("pybullet", result)
 
     ratios, mem = result["ratios"], result["peak_memory"]
     print(

@@ -30,9 +30,7 @@ compare figures only between runs on the same machine, and mind the load average
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -41,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import dynamixel_sdk as dxl
+from bench_common import machine, write_result
 
 from bt_probe.backends.servo import ServoBackend
 from bt_probe.backends.servo_bus import BITS_PER_BYTE, BLOCK, BLOCK_ADDRESS, BLOCK_SIZE, Reading
@@ -217,17 +216,9 @@ def main() -> None:
     result = {
         "bench": "servo_bus",
         "rows": rows,
-        "machine": {
-            "python": platform.python_version(),
-            "dynamixel_sdk": _version("dynamixel-sdk"),
-            "cpu": platform.processor() or platform.machine(),
-            "cores": os.cpu_count(),
-            "load_average_before": [round(x, 2) for x in load_before],
-            "load_average_after": [round(x, 2) for x in os.getloadavg()],
-        },
+        "machine": machine(load_before, dynamixel_sdk=_version("dynamixel-sdk")),
     }
-    out = ROOT / "bench" / "results" / "servo_bus.json"
-    out.write_text(json.dumps(_rounded(result), indent=2) + "\n", encoding="utf-8")
+    out = write_result("servo_bus", _rounded(result))
     print(f"{'baud':>8} {'read':>15} {'wire ms':>8} {'cycle ms':>9} {'ratio':>6} "
           f"{'cpu ms':>7} {'sdk ms':>7} {'sdk cpu':>8}")  # fmt: skip
     for r in rows:

@@ -13,20 +13,17 @@ matters; benches never assert times.
 
 from __future__ import annotations
 
-import json
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
+from bench_common import write_result
 
 from bt_probe.collapse_svm import load, versions
 from bt_probe.probe_dataset import sample_plan
 from bt_probe.probe_generate import KinematicProber, PyBulletProber
 from bt_probe.probe_profile import ProbeProfile, ThresholdDetector
-
-OUT = Path(__file__).parent / "results" / "svm.json"
 
 
 def profiles(prober: KinematicProber | PyBulletProber, n: int = 14) -> list[ProbeProfile]:
@@ -92,8 +89,7 @@ def main() -> dict:
         "machine": platform.processor() or platform.machine(),
         **versions(),
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
+    write_result("svm", res)
     for k, v in res.items():
         print(f"{k:32s} {v}")
     return res

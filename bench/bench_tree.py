@@ -16,21 +16,19 @@ Benches never assert times.
 
 from __future__ import annotations
 
-import json
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 import py_trees
+from bench_common import write_result
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from bt_probe.runner import RunSpec, prepare
 from bt_probe.tree_loader import SubTreeNode, load_tree
 
-OUT = Path(__file__).parent / "results" / "tree.json"
 LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
 STATUS = {"S": Status.SUCCESS, "F": Status.FAILURE, "R": Status.RUNNING}
 
@@ -128,8 +126,7 @@ def main() -> None:
         **load_times(),
         **tick_costs(),
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(result, indent=2) + "\n")
+    out = write_result("tree", result)
     print(
         f"load probe_walk.xml: first {result['first_load_ms']:.1f} ms (registry and entry "
         f"points), then {result['load_ms_median']:.2f} ms median"
@@ -141,7 +138,7 @@ def main() -> None:
         f"{result['ratio_mean']:.2f} (mean) {result['ratio_median']:.2f} (median); same final "
         f"status: {result['same_final_status']}"
     )
-    print(f"-> {OUT}")
+    print(f"-> {out}")
 
 
 if __name__ == "__main__":

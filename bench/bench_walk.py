@@ -24,9 +24,7 @@ figures only between runs on the same machine, and mind the load averages record
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import statistics
 import sys
 import time
@@ -35,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import py_trees
+from bench_common import machine, write_result
 from py_trees.common import Status
 
 from bt_probe import runner
@@ -228,21 +227,9 @@ def main() -> None:
                 walks["median_wall_s"] / inst["whole_tick"]["total_s"], 3
             ),
         },
-        "machine": {
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "py_trees": getattr(py_trees, "__version__", "?"),
-            "cpu": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(),
-            "load_average_before": [round(x, 2) for x in load_before],
-            "load_average_after": [round(x, 2) for x in os.getloadavg()],
-        },
+        "machine": machine(load_before, py_trees=getattr(py_trees, "__version__", "?")),
     }
-    out = ROOT / "bench" / "results" / "walk.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(out)
+    out = write_result("walk", result)
 
     parts = inst["parts"]
     print(
