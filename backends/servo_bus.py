@@ -472,22 +472,33 @@ class Bus:
         read = self._fast_read if fast else self._sync_read
         return self._io(read, ids, address, length, margin)
 
+    def _send_sync_read(
+        self, ids: list[int], address: int, length: int, fast: bool, margin: float
+    ) -> float | dict[int, Answer]:
+        """Send a SYNC_READ (or FAST_SYNC_READ): the deadline (perf_counter) for all its
+        answers, or every servo's failed Answer when it could not be sent."""
+        n = len(ids)
+        result = self.ph.syncReadTx(self.port, address, length, ids, n, fast)
+        if result != OK:
+            self.port.is_using = False
+            what = "fast sync read" if fast else "sync read"
+            problem = f"{what} not sent: {self._problem(result)}"
+            return {sid: Answer(sid, problem=problem) for sid in ids}
+        if fast:  # one status packet for all, one return delay
+            back, delays = FAST_STATUS_BYTES + n * (length + 4), 1
+        else:
+            back, delays = n * (STATUS_BYTES + length), n
+        wire = self.byte_time(SYNC_READ_BYTES + n + back)
+        return time.perf_counter() + wire + delays * self.return_delay + margin
+
     def _sync_read(
         self, ids: list[int], address: int, length: int, margin: float
     ) -> dict[int, Answer]:
         n = len(ids)
-        result = self.ph.syncReadTx(self.port, address, length, ids, n, False)
-        if result != OK:
-            self.port.is_using = False
-            problem = f"sync read not sent: {self._problem(result)}"
-            return {sid: Answer(sid, problem=problem) for sid in ids}
-        back = n * (STATUS_BYTES + length)
-        deadline = (
-            time.perf_counter()
-            + self.byte_time(SYNC_READ_BYTES + n + back)
-            + n * self.return_delay
-            + margin
-        )
+        sent = self._send_sync_read(ids, address, length, False, margin)
+        if isinstance(sent, dict):
+            return sent
+        deadline = sent
         out: dict[int, Answer] = {}
         per = STATUS_BYTES + length
         for k, sid in enumerate(ids):
@@ -515,20 +526,11 @@ class Bus:
     def _fast_read(
         self, ids: list[int], address: int, length: int, margin: float
     ) -> dict[int, Answer]:
-        n = len(ids)
-        result = self.ph.syncReadTx(self.port, address, length, ids, n, True)
-        if result != OK:
-            self.port.is_using = False
-            problem = f"fast sync read not sent: {self._problem(result)}"
-            return {sid: Answer(sid, problem=problem) for sid in ids}
-        back = FAST_STATUS_BYTES + n * (length + 4)
-        deadline = (
-            time.perf_counter()
-            + self.byte_time(SYNC_READ_BYTES + n + back)
-            + self.return_delay
-            + margin
-        )
-        self._wait_for(back, deadline)
+        sent = self._send_sync_read(ids, address, length, True, margin)
+        if isinstance(sent, dict):
+            return sent
+        deadline = sent
+        self._wait_for(FAST_STATUS_BYTES + len(ids) * (length + 4), deadline)
         self._arm(deadline)
         while True:
             rx, result = self.ph.rxPacket(self.port, True)

@@ -89,41 +89,20 @@ def crc16(data: bytes | bytearray | memoryview, crc: int = 0) -> int:
     return crc
 
 
+#: The header pattern byte stuffing escapes.
+_HEADER_TAIL = b"\xff\xff\xfd"
+
+
 def stuff(payload: bytes | bytearray) -> bytes:
-    """Insert FD after every FF FF FD in `payload` (the bytes from INST to the last parameter)."""
-    out = bytearray()
-    run = 0  # how many bytes of FF FF FD the tail of the input matches
-    for b in payload:
-        out.append(b)
-        if b == 0xFD and run == 2:
-            out.append(0xFD)
-            run = 0
-        elif b == 0xFF:
-            run = min(run + 1, 2)
-        else:
-            run = 0
-    return bytes(out)
+    """Insert FD after every FF FF FD in `payload` (the bytes from INST to the last parameter).
+
+    FF FF FD cannot overlap itself, so a plain left-to-right replace is exact."""
+    return bytes(payload).replace(_HEADER_TAIL, _HEADER_TAIL + b"\xfd")
 
 
 def unstuff(payload: bytes | bytearray) -> bytes:
     """Undo `stuff`: drop the FD that follows each FF FF FD."""
-    out = bytearray()
-    run = 0
-    skip = False
-    for b in payload:
-        if skip:
-            skip = False
-            if b == 0xFD:
-                continue
-        out.append(b)
-        if b == 0xFD and run == 2:
-            skip = True
-            run = 0
-        elif b == 0xFF:
-            run = min(run + 1, 2)
-        else:
-            run = 0
-    return bytes(out)
+    return bytes(payload).replace(_HEADER_TAIL + b"\xfd", _HEADER_TAIL)
 
 
 def frame(packet_id: int, instruction: int, params: bytes = b"") -> bytes:
