@@ -33,7 +33,8 @@ class ProbeStep(WalkBehaviour):
     1. CoM to the centroid of the support polygon without this leg (within the allowable
        region), so posing starts statically stable.
     2. CoM to the favourable point: the point of AR = SP ∩ W_ci nearest the probe point,
-       the probing leg's workspace disc taken around the probe point (Eq. 1).
+       the probing leg's workspace disc taken around the probe point (Eq. 1) and, since the
+       foot still stands where it is while the body moves, around that foot as well.
     3. Only then lift the foot and bring it over the probe point (over-torque avoidance).
     4. Push down along gravity until the target force (what the CoM position lets this leg
        carry, capped), the probe depth, or a collapse; hold; decide with the detector.
@@ -187,6 +188,10 @@ class ProbeStep(WalkBehaviour):
         feet = r.feet.copy()
         feet[i] = probe_point
         centres, radii = self.workspace(feet)
+        # The probing foot stands where it is until the posing is done (Sec. VI-B), so the
+        # body must keep that foot in reach too, not only the probe point.
+        here_c, here_r = self.workspace(r.feet)
+        centres, radii = np.vstack([centres, here_c[i]]), np.append(radii, here_r[i])
         lim = self._limits(legs, centres, radii)
         sp = support_polygon(r.feet[legs, :2])
         goal = favourable_point(target_xy, sp, centres, radii)

@@ -305,6 +305,11 @@ def test_probe_step_primary_on_flat(ready_to_probe):
     centres, radii = workspace_circles(
         feet[:, :2], robot.shoulders_xy(), robot.workspace_radii(feet)
     )
+    # ... and around the spot it stood on while the body posed (the foot moved since)
+    here, reach = workspace_circles(
+        np.array([spot[:2]]), robot.shoulders_xy()[[i]], robot.workspace_radii()[[i]]
+    )
+    centres, radii = np.vstack([centres, here]), np.append(radii, reach)
     fp = favourable_point(target, support_polygon(robot.feet[legs, :2]), centres, radii)
     assert fp is not None
     assert np.linalg.norm(at_lift - fp) < 1e-4
@@ -576,6 +581,45 @@ def test_probe_step_refuses_a_probe_point_out_of_reach(kinematic_robot, ticker):
     assert rec["features"] == []
     # it never lifted the foot: no push with a stretched leg, no workspace violation
     assert robot.stance[i] and np.allclose(robot.feet[i], spot)
+    assert robot.workspace_violations() == []
+
+
+class _InwardProbe(ProbeStep):
+    """Probe a point ahead of the foot and in towards the body."""
+
+    def target(self, leg: str) -> np.ndarray:
+        r = self._r()
+        return r.feet[r.index(leg), :2] + np.array([0.25, 0.25])
+
+
+def test_probe_step_keeps_the_standing_probe_foot_in_reach(ready_to_probe):
+    robot, _, _ = ready_to_probe("flat")
+    i = robot.index("FR")
+    target = robot.feet[i, :2] + np.array([0.25, 0.25])
+    legs = [j for j in range(robot.n) if j != i]
+    feet = robot.feet.copy()
+    feet[i] = [*target, 0.0]
+    centres, radii = workspace_circles(
+        feet[:, :2], robot.shoulders_xy(), robot.workspace_radii(feet)
+    )
+    eq1_only = favourable_point(target, support_polygon(robot.feet[legs, :2]), centres, radii)
+    here, reach = workspace_circles(
+        robot.feet[:, :2], robot.shoulders_xy(), robot.workspace_radii()
+    )
+    # the case guarded: Eq. 1's disc around the probe point alone poses the body beyond the
+    # reach of the probing foot, which still stands where it is
+    assert eq1_only is not None and np.linalg.norm(here[i] - eq1_only) > reach[i] + 1e-3
+
+    slack: list[float] = []
+
+    def each(t: Ticker) -> None:
+        if t.robot.stance[i] and len(slack) == t.ticks - 1:  # up to the lift-off
+            slack.append(reach[i] - float(np.linalg.norm(here[i] - t.robot.body.xy)))
+
+    t = Ticker(_InwardProbe(leg="FR"), robot)
+    t.run(5000, each=each)
+    assert t.status == Status.SUCCESS
+    assert len(slack) > 50 and min(slack) >= -1e-6
     assert robot.workspace_violations() == []
 
 
