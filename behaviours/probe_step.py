@@ -154,6 +154,8 @@ class ProbeStep(WalkBehaviour):
     ) -> dict:
         """One probe as it goes into the run record (bb.PROBES)."""
         r = self._r()
+        others = r.feet[self.support(exclude=[r.index(leg)]), :2]
+        farthest = float(np.linalg.norm(others - xy, axis=1).max()) if len(others) else 0.0
         return {
             "leg": leg,
             "foothold": self.port("foothold"),
@@ -168,6 +170,8 @@ class ProbeStep(WalkBehaviour):
             "probability": decision.probability if decision else None,
             "detector": decision.detector if decision else None,
             "com_to_probe_m": round(float(np.linalg.norm(r.body.xy - xy)), 4),
+            # for force_model.load_bound: what a CoM distance allows this probe at best
+            "farthest_support_m": round(farthest, 4),
         }
 
     def run(self) -> Task:

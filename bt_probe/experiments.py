@@ -27,6 +27,7 @@ import numpy as np
 
 from bt_probe import runner
 from bt_probe.errors import RunError
+from bt_probe.force_model import load_bound
 from bt_probe.gait import initial_stance, leaders
 from bt_probe.materials import load_materials
 from bt_probe.result import RunResult, write_run
@@ -552,8 +553,14 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
                 )
             )
     results = _run_all(specs, out, progress)
-    lead = leaders(load_robot(s.robot))
-    table = c_table([(label, r.outcome, rec) for label, r, rec in results], lead[1], lead[-1])
+    desc = load_robot(s.robot)
+    lead = leaders(desc)
+    table = c_table(
+        [(label, r.outcome, rec) for label, r, rec in results],
+        lead[1],
+        lead[-1],
+        desc.mass * desc.gravity,
+    )
     summary = {
         "experiment": "C",
         "backend": s.backend,
@@ -562,6 +569,7 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
         "table": table,
         "paper": PAPER["C"],
         "checks": c_checks(table),
+        "at_paper_distances": c_bound_checks(table),
     }
     md = [
         f"# Experiment C: gait and stance on level ground ({s.backend}, {s.runs} runs each)",
@@ -593,20 +601,48 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
     md += ["", "Checks:", ""] + [
         f"- {name}: {'yes' if ok else 'NO'}" for name, ok in summary["checks"].items()
     ]
+    md += [
+        "",
+        "## What the CoM distances allow",
+        "",
+        "With the CoM a distance d from the probe point, no posing puts more than "
+        "W (1 - d / D) on the probing foot (D: from the probe point to the farthest support "
+        "foot; `force_model.load_bound`). Per side, the mean of that bound over the same probes, "
+        "at our distance and at the paper's Table I distance, beside the paper's force.",
+        "",
+        "| gait | bound at our distance L / R | bound at the paper's distance L / R "
+        "| paper's force L / R |",
+        "|---|---|---|---|",
+    ]
+    for key, row in table.items():
+        paper = PAPER["C"][key]
+        left, right = row["left"], row["right"]
+        md.append(
+            f"| {key} | {_n(left['mean_bound_n'])} / {_n(right['mean_bound_n'])} "
+            f"| {_n(left['mean_bound_at_paper_distance_n'])} / "
+            f"{_n(right['mean_bound_at_paper_distance_n'])} "
+            f"| {paper['force'][0]:.2f} / {paper['force'][1]:.2f} |"
+        )
+    md += ["", "At the paper's distances:", ""] + [
+        f"- {name}: {'yes' if ok else 'NO'}" for name, ok in summary["at_paper_distances"].items()
+    ]
     return _finish(out, summary, md)
 
 
 def c_table(
-    results: list[tuple[str, str, dict]], left: str, right: str
+    results: list[tuple[str, str, dict]], left: str, right: str, weight: float
 ) -> dict[str, dict[str, Any]]:
     """Table I from runs (label starting with "GAIT STANCE", outcome, record): per gait and
     stance, the number of sound probes, their mean maximum force (the first probe feature)
     and mean CoM-to-probe-point distance, for the left and the right probing leg, and how many
     probe points ProbeStep refused as out of reach. Collapsed, untested and refused probes
-    are left out of the means (no collapse on level ground)."""
+    are left out of the means (no collapse on level ground). Per side too, the mean of the
+    static bound on the probe load (`load_bound`, robot weight `weight` N) at our distance
+    and at the paper's."""
     table: dict[str, Any] = {}
     for gait, stance in COMBOS:
         key = f"{gait} {stance}"
+        paper_distance = dict(zip(("left", "right"), PAPER["C"][key]["distance"], strict=True))
         mine = [(o, rec) for label, o, rec in results if label.startswith(key + " ")]
         every = [p for _, rec in mine for p in rec["probes"]]
         probes = [p for p in every if p.get("outcome", "held") == "held" and not p["collapsed"]]
@@ -621,9 +657,44 @@ def c_table(
                 "mean_force_n": _mean([p["features"][0] for p in these]),
                 "mean_target_force_n": _mean([p["target_force_n"] for p in these]),
                 "mean_distance_m": _mean([p["com_to_probe_m"] for p in these]),
+                "mean_bound_n": _mean(_bounds(these, weight)),
+                "mean_bound_at_paper_distance_n": _mean(
+                    _bounds(these, weight, paper_distance[side] / 100.0)
+                ),
             }
         table[key] = row
     return table
+
+
+def _bounds(probes: list[dict], weight: float, distance: float | None = None) -> list[float]:
+    """`load_bound` of each probe at its own CoM distance, or at `distance` (m)."""
+    return [
+        load_bound(
+            weight, p["com_to_probe_m"] if distance is None else distance, p["farthest_support_m"]
+        )
+        for p in probes
+        if "farthest_support_m" in p
+    ]
+
+
+def c_bound_checks(table: dict[str, Any]) -> dict[str, bool]:
+    """Whether the static bounds at the paper's own CoM distances order the gaits as its
+    Table I does (what the distances alone explain), and whether its forward asymmetric
+    forces fit under them."""
+    bound = {
+        k: [row[s]["mean_bound_at_paper_distance_n"] for s in ("left", "right")]
+        for k, row in table.items()
+    }
+    means = {k: None if None in b else float(np.mean(b)) for k, b in bound.items()}
+    fa = means["forward asymmetric"]
+    paper_fa = PAPER["C"]["forward asymmetric"]["force"]
+    return {
+        "forward asymmetric has the highest bound": fa is not None
+        and all(m is not None and fa >= m for m in means.values()),
+        "the paper's forward asymmetric forces fit under that bound": None
+        not in bound["forward asymmetric"]
+        and all(f <= b for f, b in zip(paper_fa, bound["forward asymmetric"], strict=True)),
+    }
 
 
 def c_checks(table: dict[str, Any]) -> dict[str, bool]:

@@ -183,3 +183,18 @@ def max_load(com: np.ndarray, feet_xy: np.ndarray, weight: float, index: int) ->
     if res.status != 0:
         return 0.0
     return float(res.x[index])
+
+
+def load_bound(weight: float, distance: float, farthest: float) -> float:
+    """The most a foot can carry with the CoM `distance` from it, wherever the CoM is placed.
+
+    With foot p loaded by f and the others' centre of pressure at q, the CoM lies on segment
+    p-q with f / W = 1 - |p - c| / |p - q|; q lies in the hull of the other feet, and the hull
+    point farthest from p is one of those feet, so f <= W (1 - distance / farthest), with
+    `farthest` the distance from p to the farthest other support foot. The bound is reached
+    with the CoM on the line to that foot. This is what Experiment C compares CoM-to-probe
+    distances by: it tells how much probing force a distance allows at best.
+    """
+    if farthest <= 0.0:
+        return 0.0
+    return weight * max(0.0, 1.0 - distance / farthest)

@@ -289,6 +289,7 @@ def test_c_table_means_per_side() -> None:
             "features": [force, 0.0, 0.0, 0.0],
             "target_force_n": force + 1.0,
             "com_to_probe_m": dist,
+            "farthest_support_m": 1.0,
             "collapsed": collapsed,
         }
 
@@ -312,7 +313,7 @@ def test_c_table_means_per_side() -> None:
         ),
         ("forward symmetric run 0", "timeout", {"probes": [probe("FR", 30, 0.3)]}),
     ]
-    table = ex.c_table(results, "FL", "FR")
+    table = ex.c_table(results, "FL", "FR", weight=100.0)
     fa = table["forward asymmetric"]
     assert fa["outcomes"] == ["crossed", "crossed"]
     assert fa["left"] == {
@@ -321,11 +322,39 @@ def test_c_table_means_per_side() -> None:
         "mean_force_n": 50.0,
         "mean_target_force_n": 51.0,
         "mean_distance_m": 0.5,
+        # W (1 - d / D) with D = 1 m: 60 N and 40 N at 0.4 and 0.6 m; 53 N at the paper's 47 cm
+        "mean_bound_n": 50.0,
+        "mean_bound_at_paper_distance_n": 53.0,
     }
     assert fa["right"]["probes"] == 1 and fa["right"]["mean_force_n"] == 50.0  # collapsed out
     assert fa["right"]["unreachable"] == 1
     assert table["forward symmetric"]["left"]["mean_force_n"] is None
     assert table["backward asymmetric"]["outcomes"] == []
+
+
+def _bound_table(bounds: dict[str, tuple[float | None, float | None]]) -> dict:
+    return {
+        key: {
+            side: {"mean_bound_at_paper_distance_n": b}
+            for side, b in zip(("left", "right"), v, strict=True)
+        }
+        for key, v in bounds.items()
+    }
+
+
+def test_c_bound_checks() -> None:
+    even = {k: (50.0, 50.0) for k in PAPER_FORCES}
+    checks = ex.c_bound_checks(_bound_table({**even, "forward asymmetric": (61.0, 59.0)}))
+    assert checks == {
+        "forward asymmetric has the highest bound": True,
+        "the paper's forward asymmetric forces fit under that bound": True,
+    }
+    # 60.44 N does not fit under a 55 N bound; a higher bound elsewhere beats forward asymmetric
+    checks = ex.c_bound_checks(
+        _bound_table({**even, "forward asymmetric": (55.0, 59.0), "forward symmetric": (70, 60)})
+    )
+    assert not any(checks.values())
+    assert not any(ex.c_bound_checks(_bound_table({k: (None, 1.0) for k in even})).values())
 
 
 def test_experiment_c_summary(tmp_path: Path) -> None:

@@ -20,7 +20,13 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from bt_probe.force_model import force_gradients, force_matrix, max_load, predicted_forces
+from bt_probe.force_model import (
+    force_gradients,
+    force_matrix,
+    load_bound,
+    max_load,
+    predicted_forces,
+)
 from bt_probe.geometry import convex_hull, stability_margin
 
 #: m g of the paper's hexapod (9.51 kg).
@@ -414,3 +420,23 @@ def test_hypothesis_loads_scale_with_weight(
     f = predicted_forces(com, support, weight)
     np.testing.assert_allclose(f, predicted_forces(com, support, 1.0) * weight, rtol=1e-9)
     assert_equilibrium(f, com, support, weight)
+
+
+@HYP
+@given(offsets, widths, st.integers(0, 5), weights, st.integers(0, 4))
+def test_hypothesis_load_bound_holds_and_is_reached(
+    dx: list[float], wy: list[float], swing: int, w: list[float], probe: int
+):
+    """No CoM at distance d from a foot puts more than W (1 - d / D) on it (D: the farthest
+    other foot), and a CoM on the line to that foot puts exactly that much."""
+    support = _stance(dx, wy, swing)
+    p = support[probe]
+    farthest = float(np.linalg.norm(np.delete(support, probe, axis=0) - p, axis=1).max())
+    com = np.array(w) @ support / sum(w)
+    d = float(np.linalg.norm(com - p))
+    assert max_load(com, support, WEIGHT, probe) <= load_bound(WEIGHT, d, farthest) + 1e-6
+    far = support[int(np.argmax(np.linalg.norm(support - p, axis=1)))]
+    on_line = p + (far - p) * (d / farthest)
+    assert max_load(on_line, support, WEIGHT, probe) == pytest.approx(
+        load_bound(WEIGHT, d, farthest), abs=1e-6
+    )
