@@ -571,8 +571,15 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
         "checks": c_checks(table),
         "at_paper_distances": c_bound_checks(table),
     }
+    return _finish(out, summary, c_markdown(summary))
+
+
+def c_markdown(summary: dict[str, Any]) -> list[str]:
+    """summary.md of experiment C: Table I beside the paper's, the checks, the bounds."""
+    table = summary["table"]
     md = [
-        f"# Experiment C: gait and stance on level ground ({s.backend}, {s.runs} runs each)",
+        f"# Experiment C: gait and stance on level ground ({summary['backend']}, "
+        f"{summary['runs_per_combination']} runs each)",
         "",
         "Mean probe force (N) and CoM-to-probe-point distance (cm), left / right; the paper's "
         "Table I beside. Target: what ProbeStep aimed for (0.9 x the largest load the foot can "
@@ -586,21 +593,15 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
     ]
     for key, row in table.items():
         paper = PAPER["C"][key]
-        left, right = row["left"], row["right"]
         outcomes = ", ".join(f"{n} {o}" for o, n in Counter(row["outcomes"]).items())
         md.append(
-            f"| {key} | {_n(left['mean_force_n'])} / {_n(right['mean_force_n'])} "
-            f"| {paper['force'][0]:.2f} / {paper['force'][1]:.2f} "
-            f"| {_cm(left['mean_distance_m'], unit=False)} / "
-            f"{_cm(right['mean_distance_m'], unit=False)} "
-            f"| {paper['distance'][0]:.1f} / {paper['distance'][1]:.1f} "
-            f"| {_n(left['mean_target_force_n'])} / {_n(right['mean_target_force_n'])} "
-            f"| {left['probes']} / {right['probes']} "
-            f"| {left['unreachable']} / {right['unreachable']} | {outcomes} |"
+            f"| {key} | {_pair(row, 'mean_force_n')} | {_pair(paper['force'], fmt=_n)} "
+            f"| {_pair(row, 'mean_distance_m', _cm_plain)} "
+            f"| {_pair(paper['distance'], fmt=lambda v: f'{v:.1f}')} "
+            f"| {_pair(row, 'mean_target_force_n')} | {_pair(row, 'probes', str)} "
+            f"| {_pair(row, 'unreachable', str)} | {outcomes} |"
         )
-    md += ["", "Checks:", ""] + [
-        f"- {name}: {'yes' if ok else 'NO'}" for name, ok in summary["checks"].items()
-    ]
+    md += ["", "Checks:", "", *_yes_no(summary["checks"])]
     md += [
         "",
         "## What the CoM distances allow",
@@ -615,18 +616,13 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
         "|---|---|---|---|",
     ]
     for key, row in table.items():
-        paper = PAPER["C"][key]
-        left, right = row["left"], row["right"]
         md.append(
-            f"| {key} | {_n(left['mean_bound_n'])} / {_n(right['mean_bound_n'])} "
-            f"| {_n(left['mean_bound_at_paper_distance_n'])} / "
-            f"{_n(right['mean_bound_at_paper_distance_n'])} "
-            f"| {paper['force'][0]:.2f} / {paper['force'][1]:.2f} |"
+            f"| {key} | {_pair(row, 'mean_bound_n')} "
+            f"| {_pair(row, 'mean_bound_at_paper_distance_n')} "
+            f"| {_pair(PAPER['C'][key]['force'], fmt=_n)} |"
         )
-    md += ["", "At the paper's distances:", ""] + [
-        f"- {name}: {'yes' if ok else 'NO'}" for name, ok in summary["at_paper_distances"].items()
-    ]
-    return _finish(out, summary, md)
+    md += ["", "At the paper's distances:", "", *_yes_no(summary["at_paper_distances"])]
+    return md
 
 
 def c_table(
@@ -754,6 +750,22 @@ def _cm(v: float | None, unit: bool = True) -> str:
 
 def _n(v: float | None) -> str:
     return "–" if v is None else f"{v:.2f}"
+
+
+def _pair(
+    row: dict[str, Any] | tuple, field: str | None = None, fmt: Callable[[Any], str] = _n
+) -> str:
+    """ "L / R" of a table row's `field` per side, or of a (left, right) pair."""
+    left, right = (row["left"][field], row["right"][field]) if field else row
+    return f"{fmt(left)} / {fmt(right)}"
+
+
+def _cm_plain(v: float | None) -> str:
+    return _cm(v, unit=False)
+
+
+def _yes_no(checks: dict[str, bool]) -> list[str]:
+    return [f"- {name}: {'yes' if ok else 'NO'}" for name, ok in checks.items()]
 
 
 def to_toml(doc: dict[str, Any]) -> str:
