@@ -412,7 +412,9 @@ def test_cli_servo_needs_a_port_and_an_openable_one(capsys, tmp_path):
 @pytest.mark.slow
 def test_cli_fault_exits_non_zero_with_one_line_and_writes_the_run(tmp_path):
     out = tmp_path / "run"
-    with emulator("--fault", "id=23:hw=overload@t=4") as (_, path):
+    # The fault clock is the emulator's wall clock: the fault must come after this new
+    # process's bring-up (imports and the SVM take 3.5 s here), so well after it.
+    with emulator("--fault", "id=23:hw=overload@t=10") as (_, path):
         proc = subprocess.run(
             [sys.executable, "-m", "bt_probe.cli", "run", "--backend", "servo", "--port", path,
              "--testbed", "flat", "--max-time", "20", "--out", str(out)],

@@ -52,9 +52,11 @@ def test_waits_for_a_scripted_load_ramp(bt_robot, bt_tick):
         return loads
 
     robot, _, _ = bt_robot("flat", script=ramp)
-    ticker = bt_tick(WaitForLoad(leg="FL", force=20.0), robot)
-    # Tick k senses the robot at t = (k - 1) * 20 ms: 20 N at 40 N/s is t = 0.5 s, tick 26.
-    assert_statuses(ticker.run(), "R{25}S")
+    ticker = bt_tick(WaitForLoad(leg="FL", force=21.0), robot)
+    # Tick k senses the robot at t = (k - 1) * 20 ms: 21 N comes at t = 0.525 s, between two
+    # ticks (sensed loads carry round-off, so a threshold met exactly on a tick is a coin
+    # toss); the first tick past it is tick 28, at t = 0.54 s.
+    assert_statuses(ticker.run(), "R{27}S")
 
 
 def test_times_out_on_the_robot_clock(bt_robot, bt_tick):
