@@ -322,20 +322,22 @@ def test_fast_sync_read_walks_and_names_a_missing_block():
 
 
 @pytest.mark.slow
-def test_frozen_joints_are_found_within_two_cycles():
+def test_frozen_joints_are_found_within_four_cycles():
     # every joint freezes mid-walk; a freeze shows once a goal moves away from the frozen
     # reading, and the walk always moves some joint (posing alone turns joints at 0.1 rad/s
-    # or more), so with a 0.005 rad threshold and one still cycle it is found within two
-    # cycles (one, measured). The emulator's joints never stick; on a robot keep the defaults
-    # (0.1 rad, 5 cycles), or stiction under load reads as a freeze (measured here with 2
-    # cycles: 4 cycles from the onset).
+    # or more, 2 mrad a cycle), so with a 0.005 rad threshold and one still cycle it is found
+    # within four cycles: one or two while a leg swings, three or four when only the body
+    # poses (the onset falls wherever the walk is when the emulator's clock reaches it). The
+    # emulator's joints never stick; on a robot keep the defaults (0.1 rad, 5 cycles), or
+    # stiction under load reads as a freeze (measured here with 2 cycles: 4 cycles from the
+    # onset).
     freeze = {"freeze_error": 0.005, "freeze_cycles": 1}
     with emulator("--fault", f"freeze@t={FAULT_T}") as (_, path):
         result, record, backend = walk(path, **freeze)
         assert result.outcome == "fault", record["reason"]
         assert re.match(r"servo \d+ \(\w+ \w+\): position frozen at [+-]\d", record["reason"])
         assert "for 1 cycle while the goal is" in record["reason"]
-        assert_found_promptly(backend, within=2)
+        assert_found_promptly(backend, within=4)
         assert_safe(path)
 
 
