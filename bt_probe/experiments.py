@@ -559,7 +559,7 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
         [(label, r.outcome, rec) for label, r, rec in results],
         lead[1],
         lead[-1],
-        desc.mass * desc.gravity,
+        desc.weight,
     )
     summary = {
         "experiment": "C",
@@ -755,7 +755,7 @@ def _n(v: float | None) -> str:
 def _pair(
     row: dict[str, Any] | tuple, field: str | None = None, fmt: Callable[[Any], str] = _n
 ) -> str:
-    """ "L / R" of a table row's `field` per side, or of a (left, right) pair."""
+    """The "L / R" cell of a table row's `field` per side, or of a (left, right) pair."""
     left, right = (row["left"][field], row["right"][field]) if field else row
     return f"{fmt(left)} / {fmt(right)}"
 
