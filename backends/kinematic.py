@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from bt_probe.backend import CollapseEvent, Sensing, Truth
-from bt_probe.force_model import equilibrium_loads
-from bt_probe.geometry import stability_margin
-from bt_probe.kinematics import LegKinematics
-from bt_probe.pose import Pose
-from bt_probe.robot_model import RobotDescription
-from bt_probe.testbed import Testbed
+from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import RobotDescription
+from bt_probe.model.testbed import Testbed
+from bt_probe.robot.backend import CollapseEvent, Sensing, Truth
+from bt_probe.walk.force_model import equilibrium_loads
+from bt_probe.walk.geometry import stability_margin
 
 #: A foot held within this distance of the surface level is standing there (m).
 STAND_BAND = 1e-3

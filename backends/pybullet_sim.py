@@ -1,6 +1,6 @@
 """The PyBullet backend: the hexapod as a multibody on a testbed of panels and breakable tiles.
 
-The robot is the URDF `bt_probe.urdf.robot_urdf` writes from the robot description (one model,
+The robot is the URDF `bt_probe.model.urdf.robot_urdf` writes from the robot description (one model,
 no second copy). The walk drives it exactly as it drives the ideal robot: joint targets once per
 control period (`command`), physics for one period (`step`), joint positions and motor torques
 back (`sense`). Ground truth (`truth`) comes from the simulator: the base pose, contact forces,
@@ -88,13 +88,13 @@ from typing import Any
 
 import numpy as np
 
-from bt_probe.backend import CollapseEvent, Sensing, Truth
-from bt_probe.kinematics import LegKinematics
-from bt_probe.materials import Material
-from bt_probe.pose import Pose
-from bt_probe.robot_model import RobotDescription
-from bt_probe.testbed import Region, Testbed
-from bt_probe.urdf import foot_name, joint_name, robot_urdf
+from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.materials import Material
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import RobotDescription
+from bt_probe.model.testbed import Region, Testbed
+from bt_probe.model.urdf import foot_name, joint_name, robot_urdf
+from bt_probe.robot.backend import CollapseEvent, Sensing, Truth
 
 
 def _flush_c_stdio() -> None:

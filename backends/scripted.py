@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from bt_probe.backends.kinematic import KinematicBackend
-from bt_probe.testbed import Testbed
+from bt_probe.model.testbed import Testbed
 
 #: script(time_s, feet_world (n x 3), model_loads (n,)) -> loads (n,) in N
 LoadScript = Callable[[float, np.ndarray, np.ndarray], np.ndarray]

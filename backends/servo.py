@@ -54,7 +54,7 @@ fault, because the tree's timeouts run on this clock and a frozen clock would wa
 (A fault's own time, when the clock servo did not answer in that cycle, is estimated from the
 last tick plus the wall time since it; it is only recorded, never fed to the walk.)
 
-Faults raise `bt_probe.backend.BackendFault` ("servo 23 (ML femur): hardware error:
+Faults raise `bt_probe.robot.backend.BackendFault` ("servo 23 (ML femur): hardware error:
 overload") with the backend clock and cycle; the runner then calls `safe_stop`: servos that
 still answer hold their present position (goal := present, re-sent every period so the
 watchdog stays fed) for `hold_time`, then torque goes off for all (one broadcast write, then
@@ -76,7 +76,6 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from bt_probe.backend import BackendFault, Sensing, Truth
 from bt_probe.backends.servo_bus import (
     BLOCK_ADDRESS,
     BLOCK_SIZE,
@@ -106,8 +105,9 @@ from bt_probe.backends.servo_joint import (
 from bt_probe.backends.servo_survey import MODEL_MX106, POSITION_MODE, Survey, survey
 from bt_probe.dxl import control_table as ct
 from bt_probe.errors import RunError
-from bt_probe.pose import Pose
-from bt_probe.robot_model import RobotDescription
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import RobotDescription
+from bt_probe.robot.backend import BackendFault, Sensing, Truth
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from bt_probe.robot_model import JointSpec, RobotDescription
+from bt_probe.model.robot_description import JointSpec, RobotDescription
 
 COUNTS_PER_REV = 4096
 COUNTS_PER_RAD = COUNTS_PER_REV / (2.0 * math.pi)

@@ -1,6 +1,6 @@
 """py_trees behaviours of the probe-before-step walk, one per module."""
 
-from bt_probe.node_registry import NodeType, from_behaviour_class
+from bt_probe.bt.registry import NodeType, from_behaviour_class
 
 from .collapse_fallback import CollapseFallback
 from .goal_reached import GoalReached

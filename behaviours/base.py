@@ -15,13 +15,18 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
-from bt_probe.footholds import FootholdLedger
-from bt_probe.geometry import favourable_point, polygon_centroid, support_polygon, workspace_circles
-from bt_probe.motion import PolylineMove, swing_path
-from bt_probe.ports import PortedBehaviour
-from bt_probe.posing import PosingLimits, pose_path
-from bt_probe.robot import Robot
+from bt_probe.bt.ports import PortedBehaviour
+from bt_probe.robot.facade import Robot
+from bt_probe.walk import blackboard_schema as bb
+from bt_probe.walk.footholds import FootholdLedger
+from bt_probe.walk.geometry import (
+    favourable_point,
+    polygon_centroid,
+    support_polygon,
+    workspace_circles,
+)
+from bt_probe.walk.motion import PolylineMove, swing_path
+from bt_probe.walk.posing import PosingLimits, pose_path
 
 Task = Generator[None, None, Status]
 

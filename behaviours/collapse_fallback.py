@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from bt_probe.geometry import stability_margin
-from bt_probe.ports import Port
+from bt_probe.bt.ports import Port
+from bt_probe.walk.geometry import stability_margin
 
 from .base import Task, WalkBehaviour
 

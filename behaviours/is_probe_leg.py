@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
-from bt_probe.ports import Port, PortedBehaviour
+from bt_probe.bt.ports import Port, PortedBehaviour
+from bt_probe.walk import blackboard_schema as bb
 
 
 class IsProbeLeg(PortedBehaviour):

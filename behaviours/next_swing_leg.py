@@ -9,8 +9,8 @@ from typing import Any
 
 from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
-from bt_probe.ports import Port, PortedBehaviour
+from bt_probe.bt.ports import Port, PortedBehaviour
+from bt_probe.walk import blackboard_schema as bb
 
 
 class NextSwingLeg(PortedBehaviour):

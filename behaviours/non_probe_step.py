@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
-from bt_probe.geometry import stability_margin
-from bt_probe.ports import Port
+from bt_probe.bt.ports import Port
+from bt_probe.walk import blackboard_schema as bb
+from bt_probe.walk.geometry import stability_margin
 
 from .base import Task, WalkBehaviour
 

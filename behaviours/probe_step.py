@@ -11,12 +11,12 @@ from typing import Any
 import numpy as np
 from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
-from bt_probe import collapse_svm
-from bt_probe.force_model import max_load
-from bt_probe.geometry import favourable_point, stability_margin, support_polygon
-from bt_probe.ports import Port
-from bt_probe.probe_profile import ProbeProfile, ThresholdDetector
+from bt_probe.bt.ports import Port
+from bt_probe.collapse import svm as collapse_svm
+from bt_probe.collapse.profile import ProbeProfile, ThresholdDetector
+from bt_probe.walk import blackboard_schema as bb
+from bt_probe.walk.force_model import max_load
+from bt_probe.walk.geometry import favourable_point, stability_margin, support_polygon
 
 from .base import Task, WalkBehaviour
 

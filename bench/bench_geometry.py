@@ -38,7 +38,7 @@ from test_geometry import (  # noqa: E402
     slsqp,
 )
 
-from bt_probe.geometry import favourable_point, in_allowable_region  # noqa: E402
+from bt_probe.walk.geometry import favourable_point, in_allowable_region  # noqa: E402
 
 
 def time_favourable_point(cases, repeats: int) -> tuple[float, dict[str, float]]:

@@ -40,15 +40,15 @@ from typing import Any
 
 from bench_common import machine, write_result
 
-from bt_probe import runner
 from bt_probe.backends import pybullet_sim
 from bt_probe.backends.pybullet_sim import PyBulletBackend, pb
-from bt_probe.gait import initial_stance
-from bt_probe.pose import Pose
-from bt_probe.robot import Robot
-from bt_probe.robot_model import load_robot
-from bt_probe.runner import RunSpec
-from bt_probe.testbed import load_testbed
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import load_robot
+from bt_probe.model.testbed import load_testbed
+from bt_probe.robot.facade import Robot
+from bt_probe.run import runner
+from bt_probe.run.runner import RunSpec
+from bt_probe.walk.gait import initial_stance
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -45,11 +45,11 @@ from bt_probe.backends.servo import ServoBackend
 from bt_probe.backends.servo_bus import BITS_PER_BYTE, BLOCK, BLOCK_ADDRESS, BLOCK_SIZE, Reading
 from bt_probe.dxl import control_table as ct
 from bt_probe.dxl import protocol as p
-from bt_probe.gait import initial_stance
-from bt_probe.pose import Pose
-from bt_probe.robot import Robot
-from bt_probe.robot_model import load_robot
-from bt_probe.testbed import load_testbed
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import load_robot
+from bt_probe.model.testbed import load_testbed
+from bt_probe.robot.facade import Robot
+from bt_probe.walk.gait import initial_stance
 
 ROOT = Path(__file__).resolve().parents[1]
 BAUDS = (1_000_000, 4_000_000)

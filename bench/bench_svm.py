@@ -3,7 +3,7 @@
 Run from the repository root: `python bench/bench_svm.py` -> bench/results/svm.json.
 
 Profiles are real ones: a few probes of each paper surface generated on the kinematic robot
-and on PyBullet (`bt_probe.probe_generate`: `KinematicProber`, `PyBulletProber`). Each is
+and on PyBullet (`bt_probe.run.probe_generation`: `KinematicProber`, `PyBulletProber`). Each is
 decided many times by the shipped SVM (`SVMDetector.decide`: the four features from the
 profile, then the pipeline's `predict_proba` on one row: scaling, the SVC's decision value,
 the sigmoid) and by `ThresholdDetector.decide` in the same process; the ratio is the SVM's
@@ -20,10 +20,10 @@ import time
 import numpy as np
 from bench_common import write_result
 
-from bt_probe.collapse_svm import load, versions
-from bt_probe.probe_dataset import sample_plan
-from bt_probe.probe_generate import KinematicProber, PyBulletProber
-from bt_probe.probe_profile import ProbeProfile, ThresholdDetector
+from bt_probe.collapse.dataset import sample_plan
+from bt_probe.collapse.profile import ProbeProfile, ThresholdDetector
+from bt_probe.collapse.svm import load, versions
+from bt_probe.run.probe_generation import KinematicProber, PyBulletProber
 
 
 def profiles(prober: KinematicProber | PyBulletProber, n: int = 14) -> list[ProbeProfile]:

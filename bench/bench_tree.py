@@ -26,8 +26,8 @@ from bench_common import write_result
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
-from bt_probe.runner import RunSpec, prepare
-from bt_probe.tree_loader import SubTreeNode, load_tree
+from bt_probe.bt.loader import SubTreeNode, load_tree
+from bt_probe.run.runner import RunSpec, prepare
 
 LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
 STATUS = {"S": Status.SUCCESS, "F": Status.FAILURE, "R": Status.RUNNING}

@@ -36,8 +36,8 @@ import py_trees
 from bench_common import machine, write_result
 from py_trees.common import Status
 
-from bt_probe import runner
-from bt_probe.runner import RunSpec
+from bt_probe.run import runner
+from bt_probe.run.runner import RunSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,19 +8,27 @@ test, after the robot.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import pytest
+from hypothesis import settings
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from bt_probe.behaviours import NonProbeStep
-from bt_probe.footholds import FootholdLedger
-from bt_probe.robot import Robot
-from bt_probe.testbed import Testbed
+from bt_probe.model.testbed import Testbed
+from bt_probe.robot.facade import Robot
 from bt_probe.testing import Ticker, make_robot, run_to_end
+from bt_probe.walk.footholds import FootholdLedger
 
 Rig = tuple[Robot, FootholdLedger, Testbed]
+
+# `make test` is deterministic: hypothesis draws the same examples every run. Set
+# HYPOTHESIS_PROFILE=explore to search afresh (and keep any failure it finds as a test).
+settings.register_profile("repeatable", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -10,8 +10,6 @@ import py_trees
 import pytest
 from py_trees.common import Status
 
-from bt_probe import blackboard_schema as bb
-from bt_probe import resources
 from bt_probe.behaviours import (
     CollapseFallback,
     GoalReached,
@@ -21,14 +19,9 @@ from bt_probe.behaviours import (
     ProbeStep,
     StopOnSecondCollapse,
 )
-from bt_probe.gait import leg_roles
-from bt_probe.geometry import (
-    favourable_point,
-    polygon_centroid,
-    support_polygon,
-    workspace_circles,
-)
-from bt_probe.ports import PortError
+from bt_probe.bt.loader import load_tree
+from bt_probe.bt.ports import PortError
+from bt_probe.files import resources
 from bt_probe.testing import (
     Ticker,
     blackboard,
@@ -38,7 +31,14 @@ from bt_probe.testing import (
     stability_margin_now,
     statuses,
 )
-from bt_probe.tree_loader import load_tree
+from bt_probe.walk import blackboard_schema as bb
+from bt_probe.walk.gait import leg_roles
+from bt_probe.walk.geometry import (
+    favourable_point,
+    polygon_centroid,
+    support_polygon,
+    workspace_circles,
+)
 
 FORWARD = ["BR", "MR", "FR", "BL", "ML", "FL"]
 BACKWARD = ["FR", "MR", "BR", "FL", "ML", "BL"]

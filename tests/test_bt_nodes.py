@@ -1,4 +1,4 @@
-"""The BehaviorTree.CPP v4 built-ins (bt_probe.bt_nodes), tick by tick, as BT.CPP documents them.
+"""The BehaviorTree.CPP v4 built-ins (bt_probe.bt.builtins), tick by tick, as BT.CPP documents them.
 
 Tiny trees of `Scripted` leaves (a status per tick, counting ticks, starts and halts) ticked
 with `tick_once()` or a py_trees BehaviourTree. Time-based nodes run on a `FakeClock` the test
@@ -12,7 +12,7 @@ import pytest
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
-from bt_probe.bt_nodes import (
+from bt_probe.bt.builtins import (
     RUN_ONCE_SKIPPED,
     AlwaysFailure,
     AlwaysSuccess,
@@ -42,8 +42,8 @@ from bt_probe.bt_nodes import (
     clock_from_setup,
     validate_children,
 )
-from bt_probe.bt_nodes.decorators import MAX_SYNC_LOOPS
-from bt_probe.ports import PortError
+from bt_probe.bt.builtins.decorators import MAX_SYNC_LOOPS
+from bt_probe.bt.ports import PortError
 from bt_probe.testing import blackboard, set_blackboard
 
 S, F, R, INVALID = Status.SUCCESS, Status.FAILURE, Status.RUNNING, Status.INVALID

@@ -28,7 +28,7 @@ BROKEN_TESTBEDS = {
 def bt_probe(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     """Run the CLI as a user would, in its own process."""
     return subprocess.run(
-        [sys.executable, "-m", "bt_probe.cli", *args],
+        [sys.executable, "-m", "bt_probe.cli.main", *args],
         capture_output=True,
         text=True,
         cwd=cwd,

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 import skops.io as sio
 
-from bt_probe import collapse_svm as cs
-from bt_probe.probe_dataset import (
+from bt_probe.collapse import svm as cs
+from bt_probe.collapse.dataset import (
     COLUMNS,
     PAPER_MATERIALS,
     DatasetError,
     read_dataset,
     sample_plan,
 )
-from bt_probe.probe_profile import FEATURE_NAMES, ProbeProfile
+from bt_probe.collapse.profile import FEATURE_NAMES, ProbeProfile
 
 DATA = Path(__file__).resolve().parents[1] / "bt_probe" / "data" / "probes" / "probes.csv"
 PB_DATA = DATA.with_name("probes_pybullet.csv")
@@ -155,7 +155,7 @@ def test_dataset_nan_is_refused_naming_the_column(tmp_path, col):
 
 
 def test_generated_probes_are_labelled_by_ground_truth():
-    from bt_probe.probe_generate import generate
+    from bt_probe.run.probe_generation import generate
 
     plan = sample_plan(14, seed=3)
     rows = generate(plan)
@@ -180,7 +180,7 @@ def test_detector_decides_a_profile(shipped):
 
 
 def test_svm_in_a_walk_detects_every_collapse(shipped):
-    from bt_probe.runner import RunSpec, run
+    from bt_probe.run.runner import RunSpec, run
 
     result, record = run(RunSpec(testbed="experiment-a"), progress=False, detector=shipped)
     assert result.outcome == "crossed"
@@ -250,7 +250,7 @@ def test_the_pipeline_uses_nothing_deprecated():
 
 @pytest.fixture(scope="module")
 def pb_prober():
-    from bt_probe.probe_generate import PyBulletProber
+    from bt_probe.run.probe_generation import PyBulletProber
 
     with PyBulletProber() as prober:
         yield prober
@@ -274,14 +274,14 @@ def test_fast_pybullet_prober_repeats_exactly(pb_prober):
     # restored from the same snapshot: bit-identical, whatever ran in between
     assert (a1.collapsed, a1.features) == (a2.collapsed, a2.features)
     assert (b1.collapsed, b1.features) == (b2.collapsed, b2.features)
-    from bt_probe.materials import load_materials
+    from bt_probe.model.materials import load_materials
 
     with pytest.raises(ValueError, match="cannot change kind"):
         pb_prober.world(True).backend.set_region_material(0, load_materials()["wood"])
 
 
 def test_fast_pybullet_probe_agrees_with_the_full_probestep(pb_prober):
-    from bt_probe.probe_generate import probe_full
+    from bt_probe.run.probe_generation import probe_full
 
     breaks, _ = _pb_plan()
     fast = pb_prober.probe(breaks)
@@ -299,7 +299,7 @@ def test_fast_pybullet_probe_agrees_with_the_full_probestep(pb_prober):
 
 
 def test_generate_gives_the_same_rows_for_any_number_of_workers():
-    from bt_probe.probe_generate import CHUNK, generate
+    from bt_probe.run.probe_generation import CHUNK, generate
 
     plan = sample_plan(2 * CHUNK + 3, seed=4)
     done: list[int] = []

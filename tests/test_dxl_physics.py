@@ -27,11 +27,11 @@ from dxl_helpers import Client, signed, start_emulator, stop_emulator  # noqa: E
 from bt_probe.backends.pybullet_sim import PHYSICS_HZ  # noqa: E402
 from bt_probe.dxl import protocol as p  # noqa: E402
 from bt_probe.dxl.emulator import CURRENT_UNIT_MA, JointGoal, ServoBus  # noqa: E402
-from bt_probe.gait import start_pose  # noqa: E402
-from bt_probe.kinematics import LegKinematics  # noqa: E402
-from bt_probe.robot_model import load_robot  # noqa: E402
-from bt_probe.runner import RunSpec, prepare  # noqa: E402
-from bt_probe.testbed import load_testbed  # noqa: E402
+from bt_probe.model.kinematics import LegKinematics  # noqa: E402
+from bt_probe.model.robot_description import load_robot  # noqa: E402
+from bt_probe.model.testbed import load_testbed  # noqa: E402
+from bt_probe.run.runner import RunSpec, prepare  # noqa: E402
+from bt_probe.walk.gait import start_pose  # noqa: E402
 
 DESC = load_robot("hexapod")
 IDS = [j.servo_id for leg in DESC.legs for j in leg.joints]

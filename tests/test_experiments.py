@@ -18,13 +18,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from bt_probe import experiments as ex
-from bt_probe.cli import main
-from bt_probe.footholds import FootholdLedger
-from bt_probe.gait import initial_stance
-from bt_probe.robot_model import load_robot
-from bt_probe.testbed import load_testbed
-from bt_probe.urdf import FOOT_RADIUS
+from bt_probe.cli.main import main
+from bt_probe.model.robot_description import load_robot
+from bt_probe.model.testbed import load_testbed
+from bt_probe.model.urdf import FOOT_RADIUS
+from bt_probe.run import experiments as ex
+from bt_probe.walk.footholds import FootholdLedger
+from bt_probe.walk.gait import initial_stance
 
 SHORT = ex.Settings(backend="kinematic", runs=1, max_time=3.0)
 

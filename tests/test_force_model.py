@@ -1,4 +1,4 @@
-"""Tests for bt_probe.force_model: predicted foot loads, their gradients, the largest load.
+"""Tests for bt_probe.walk.force_model: predicted foot loads, their gradients, the largest load.
 
 The model (DESIGN.md §4): a rigid body on equally compliant vertical legs, loads from the
 minimum-norm solution of the three static equilibrium equations
@@ -20,14 +20,14 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from bt_probe.force_model import (
+from bt_probe.walk.force_model import (
     force_gradients,
     force_matrix,
     load_bound,
     max_load,
     predicted_forces,
 )
-from bt_probe.geometry import convex_hull, stability_margin
+from bt_probe.walk.geometry import convex_hull, stability_margin
 
 #: m g of the paper's hexapod (9.51 kg).
 WEIGHT = 9.51 * 9.81
@@ -437,6 +437,9 @@ def test_hypothesis_load_bound_holds_and_is_reached(
     assert max_load(com, support, WEIGHT, probe) <= load_bound(WEIGHT, d, farthest) + 1e-6
     far = support[int(np.argmax(np.linalg.norm(support - p, axis=1)))]
     on_line = p + (far - p) * (d / farthest)
+    # On the hull's edge (p and its farthest foot adjacent) the equilibrium exists only
+    # exactly, and the LP may call it infeasible by a rounding error: keep off the edge.
+    assume(stability_margin(on_line, support) > 1e-6)
     assert max_load(on_line, support, WEIGHT, probe) == pytest.approx(
         load_bound(WEIGHT, d, farthest), abs=1e-6
     )

@@ -1,4 +1,4 @@
-"""Tests for bt_probe.geometry: hulls, stability margin, allowable region, favourable point.
+"""Tests for bt_probe.walk.geometry: hulls, stability margin, allowable region, favourable point.
 
 The favourable point is checked three ways: against an independent convex solver (cvxpy with
 Clarabel, polished by scipy's SLSQP) on 2,000 random hexapod stances, against shapely's
@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 
-from bt_probe.geometry import (
+from bt_probe.walk.geometry import (
     allowable_region_polygon,
     convex_hull,
     favourable_point,

@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bt_probe.kinematics import LegKinematics
-from bt_probe.robot_model import LegSpec, RobotDescription, load_robot
+from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.robot_description import LegSpec, RobotDescription, load_robot
 
 ROBOTS = ("hexapod", "hexapod3")
 

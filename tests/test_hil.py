@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 from dxl_helpers import start_emulator, stop_emulator
 
-from bt_probe.runner import RunSpec, run
+from bt_probe.run.runner import RunSpec, run
 
 
 def _detected(collapse: dict, probes: list[dict]) -> bool:

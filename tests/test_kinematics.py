@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from bt_probe.kinematics import IKResult, LegKinematics, workspace_radius
-from bt_probe.robot_model import JointSpec, LegSpec, RobotDescription, load_robot
+from bt_probe.model.kinematics import IKResult, LegKinematics, workspace_radius
+from bt_probe.model.robot_description import JointSpec, LegSpec, RobotDescription, load_robot
 
 ROBOTS = ("hexapod", "hexapod3")
 

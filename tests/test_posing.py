@@ -1,4 +1,4 @@
-"""Tests for bt_probe.posing: the safety property of posing paths (Eq. 2-3), and its behaviour.
+"""Tests for bt_probe.walk.posing: the safety property of posing paths (Eq. 2-3), and its behaviour.
 
 The acceptance property (DESIGN.md §3): along a posing path no foot's predicted force exceeds
 the limit its foothold was tested to, less the margin kept free (``limit * (1 -
@@ -22,9 +22,14 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from bt_probe.force_model import force_gradients, predicted_forces
-from bt_probe.geometry import convex_hull, polygon_centroid, stability_margin, workspace_circles
-from bt_probe.posing import PosingGains, PosingLimits, PosingPath, is_safe, pose_path
+from bt_probe.walk.force_model import force_gradients, predicted_forces
+from bt_probe.walk.geometry import (
+    convex_hull,
+    polygon_centroid,
+    stability_margin,
+    workspace_circles,
+)
+from bt_probe.walk.posing import PosingGains, PosingLimits, PosingPath, is_safe, pose_path
 
 #: m g of the paper's hexapod (9.51 kg).
 WEIGHT = 9.51 * 9.81
@@ -67,7 +72,7 @@ def posing_case(rng: np.random.Generator) -> Case:
     untested but solid foothold). Half of the cases keep the swing leg standing during the
     manoeuvre, with a limit of its own (``standing_xy``). Workspace discs around ``f_i - b_i``
     leave 3-20 cm of reach beyond the body origin. The start is a random point where
-    :func:`bt_probe.posing.is_safe` holds; the goal is a random point of the SP, a point within
+    :func:`bt_probe.walk.posing.is_safe` holds; the goal is a random point of the SP, a point within
     3 cm of an edge (either side, or up to 6 cm in), a far point, or the probe point ahead of
     the swing foot.
     """
@@ -120,7 +125,7 @@ def _safe_start(
     """A random safe CoM: near the reference or anywhere in the SP's bounding box.
 
     200 candidates are screened at once with the checks of this module; the first that
-    passes must also pass :func:`bt_probe.posing.is_safe`, which has the last word.
+    passes must also pass :func:`bt_probe.walk.posing.is_safe`, which has the last word.
     """
     lo, hi = hull.min(axis=0), hull.max(axis=0)
     near = rng.random(200) < 0.5

@@ -19,15 +19,15 @@ import pytest
 
 from bt_probe.backends import pybullet_sim
 from bt_probe.backends.pybullet_sim import PyBulletBackend, platform_pieces
-from bt_probe.gait import initial_stance
-from bt_probe.pose import Pose
-from bt_probe.robot import Robot
-from bt_probe.robot_model import RobotDescription, load_robot
-from bt_probe.runner import RunSpec, run
-from bt_probe.testbed import load_testbed
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import RobotDescription, load_robot
+from bt_probe.model.testbed import load_testbed
+from bt_probe.robot.facade import Robot
+from bt_probe.run.runner import RunSpec, run
+from bt_probe.walk.gait import initial_stance
 
 if TYPE_CHECKING:  # not imported at run time: pytest would try to collect a class Test...
-    from bt_probe.testbed import Testbed
+    from bt_probe.model.testbed import Testbed
 
 FR = 3  # leg index of the right front foot in the hexapod's file order
 
@@ -337,7 +337,7 @@ def _preloaded_error(
     spread (max - min, N) of FR's load over the last 25 periods (an oscillating loop shows)."""
     import dataclasses
 
-    from bt_probe.force_model import predicted_forces
+    from bt_probe.walk.force_model import predicted_forces
 
     d = dataclasses.replace(desc, motion=dataclasses.replace(desc.motion, load_levelling_gain=gain))
     robot = stand(d, load_testbed("flat"))

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from bt_probe import resources
-from bt_probe.render import RenderError, render_file
-from bt_probe.result import write_run
-from bt_probe.runner import RunSpec, run
+from bt_probe.bt.render import RenderError, render_file
+from bt_probe.files import resources
+from bt_probe.run.result import write_run
+from bt_probe.run.runner import RunSpec, run
 
 TREES = resources.shipped_names("trees")
 MAGIC = {"svg": b"<svg", "png": b"\x89PNG\r\n\x1a\n", "pdf": b"%PDF-"}
@@ -76,7 +76,7 @@ def test_render_errors_are_one_line(tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "bt_probe.cli",
+            "bt_probe.cli.main",
             "render",
             "probe_walk",
             "--status",

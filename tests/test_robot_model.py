@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from bt_probe.errors import ConfigError
-from bt_probe.robot_model import (
+from bt_probe.model.robot_description import (
     GaitSpec,
     JointSpec,
     LegSpec,

@@ -34,8 +34,6 @@ dxl = pytest.importorskip("dynamixel_sdk")
 
 from dxl_helpers import IDS, Client, emulator  # noqa: E402
 
-from bt_probe import cli, runner  # noqa: E402
-from bt_probe.backend import BackendFault  # noqa: E402
 from bt_probe.backends.servo import ServoBackend  # noqa: E402
 from bt_probe.backends.servo_bus import Reading, decode_block, indirect_addresses  # noqa: E402
 from bt_probe.backends.servo_checks import (  # noqa: E402
@@ -46,9 +44,12 @@ from bt_probe.backends.servo_checks import (  # noqa: E402
     check_reading,
     hardware_error_text,
 )
+from bt_probe.cli import main as cli  # noqa: E402
 from bt_probe.dxl import control_table as ct  # noqa: E402
 from bt_probe.errors import RunError  # noqa: E402
-from bt_probe.runner import RunSpec  # noqa: E402
+from bt_probe.robot.backend import BackendFault  # noqa: E402
+from bt_probe.run import runner  # noqa: E402
+from bt_probe.run.runner import RunSpec  # noqa: E402
 
 OK = dxl.COMM_SUCCESS
 PERIOD = 0.02
@@ -251,7 +252,7 @@ def test_short_walk_runs_the_bus_loop():
 def test_dry_run_reports_every_servo_and_writes_nothing():
     with emulator() as (_, path):
         proc = subprocess.run(
-            [sys.executable, "-m", "bt_probe.cli", "run", "--backend", "servo", "--port", path,
+            [sys.executable, "-m", "bt_probe.cli.main", "run", "--backend", "servo", "--port", path,
              "--dry-run"],
             capture_output=True, text=True, timeout=60, cwd=ROOT,
         )  # fmt: skip
@@ -418,7 +419,7 @@ def test_cli_fault_exits_non_zero_with_one_line_and_writes_the_run(tmp_path):
     # process's bring-up (imports and the SVM take 3.5 s here), so well after it.
     with emulator("--fault", "id=23:hw=overload@t=10") as (_, path):
         proc = subprocess.run(
-            [sys.executable, "-m", "bt_probe.cli", "run", "--backend", "servo", "--port", path,
+            [sys.executable, "-m", "bt_probe.cli.main", "run", "--backend", "servo", "--port", path,
              "--testbed", "flat", "--max-time", "20", "--out", str(out)],
             capture_output=True, text=True, timeout=120, cwd=ROOT,
         )  # fmt: skip

@@ -11,12 +11,12 @@ import shapely
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from bt_probe import resources
-from bt_probe import testbed as tb_mod
 from bt_probe.errors import ConfigError
-from bt_probe.materials import Material, default_materials_path, load_materials
-from bt_probe.testbed import load_testbed, parse_testbed
-from bt_probe.tomlcheck import Table
+from bt_probe.files import resources
+from bt_probe.files.toml_check import Table
+from bt_probe.model import testbed as tb_mod
+from bt_probe.model.materials import Material, default_materials_path, load_materials
+from bt_probe.model.testbed import load_testbed, parse_testbed
 
 BROKEN = Path(__file__).parent / "data" / "testbeds"
 SHIPPED = ["double-collapse", "experiment-a", "flat"]

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from bt_probe import cli_trees
-from bt_probe.ports import REQUIRED
-from bt_probe.registry_default import default_registry
-from bt_probe.resources import data_dir
-from bt_probe.tree_export import export_tree, palette_xml
-from bt_probe.tree_loader import load_tree, type_name, validate
-from bt_probe.xml_safe import parse_bytes
+from bt_probe.bt.exporter import export_tree, palette_xml
+from bt_probe.bt.loader import load_tree, type_name, validate
+from bt_probe.bt.plugins import default_registry
+from bt_probe.bt.ports import REQUIRED
+from bt_probe.bt.xml_reader import parse_bytes
+from bt_probe.cli import trees as cli_trees
+from bt_probe.files.resources import data_dir
 
 DATA = Path(__file__).parent / "data" / "trees"
 FILES = sorted(data_dir("trees").glob("*.xml")) + sorted(DATA.glob("*.xml"))

@@ -20,11 +20,14 @@ import py_trees
 import pytest
 from py_trees.common import Status
 
-from bt_probe import cli_trees, registry_default, tree_loader, xml_safe
-from bt_probe.node_registry import NodeMeta
-from bt_probe.ports import PortedBehaviour
-from bt_probe.resources import data_dir
-from bt_probe.tree_loader import SubTreeNode, TreeError, load_tree, validate
+from bt_probe.bt import loader as tree_loader
+from bt_probe.bt import plugins as registry_default
+from bt_probe.bt import xml_reader as xml_safe
+from bt_probe.bt.loader import SubTreeNode, TreeError, load_tree, validate
+from bt_probe.bt.ports import PortedBehaviour
+from bt_probe.bt.registry import NodeMeta
+from bt_probe.cli import trees as cli_trees
+from bt_probe.files.resources import data_dir
 
 DATA = Path(__file__).parent / "data" / "trees"
 BAD = DATA / "bad"
@@ -59,13 +62,13 @@ def expectation(path: Path) -> tuple[str, int, str]:
 
 
 def cli_module() -> str:
-    """bt_probe.cli once the lead has wired validate/nodes into it, else cli_trees itself."""
-    from bt_probe import cli
+    """bt_probe.cli.main once the lead has wired validate/nodes into it, else cli_trees itself."""
+    from bt_probe.cli import main as cli
 
     for action in cli.build_parser()._actions:
         if isinstance(action, argparse._SubParsersAction) and "validate" in action.choices:
-            return "bt_probe.cli"
-    return "bt_probe.cli_trees"
+            return "bt_probe.cli.main"
+    return "bt_probe.cli.trees"
 
 
 # -- shipped trees -----------------------------------------------------------------------

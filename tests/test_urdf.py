@@ -1,5 +1,5 @@
 """The URDF generated from the robot description: structure, masses, and PyBullet's FK and
-statics against bt_probe.kinematics."""
+statics against bt_probe.model.kinematics."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from bt_probe.kinematics import LegKinematics
-from bt_probe.robot_model import RobotDescription, load_robot
-from bt_probe.urdf import FOOT_RADIUS, LINK_RADIUS, foot_name, joint_name, robot_urdf
+from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.robot_description import RobotDescription, load_robot
+from bt_probe.model.urdf import FOOT_RADIUS, LINK_RADIUS, foot_name, joint_name, robot_urdf
 
 ROBOTS = ("hexapod", "hexapod3")
 

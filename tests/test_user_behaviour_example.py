@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from py_trees.common import Status
 
-from bt_probe.ports import Port, PortedBehaviour
+from bt_probe.bt.ports import Port, PortedBehaviour
 from bt_probe.testing import assert_statuses
 
 

@@ -1,4 +1,4 @@
-"""Whole walks on the kinematic robot, end to end through `bt_probe.runner.run`.
+"""Whole walks on the kinematic robot, end to end through `bt_probe.run.runner.run`.
 
 Each distinct spec runs once per session (`walk` caches it); the slow walks are marked
 `slow` (deselect with `-m "not slow"`).
@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import pytest
 
-from bt_probe.runner import RunSpec, run
+from bt_probe.run.runner import RunSpec, run
 
 #: DESIGN.md §5: the fields of result.json, and of each alert in it.
 RESULT_KEYS = {

@@ -58,7 +58,7 @@ until SIGINT or SIGTERM (or, with ``--exit-on-close``, until the client that tal
 the pty). (The SDK busy-waits; an emulator thread in the same process fights it for the GIL.)
 Physics mode adds ``--physics pybullet --testbed TESTBED [--gait G] [--stance S]
 [--start-offset DX DY] [--truth-out FILE] [--gui]``: the robot stands where a walk with the same
-options starts (`bt_probe.gait.start_pose`), and FILE gets the ground truth (fall, collapses,
+options starts (`bt_probe.walk.gait.start_pose`), and FILE gets the ground truth (fall, collapses,
 body pose, simulated time) as JSON on exit, written atomically.
 """
 
@@ -83,7 +83,7 @@ from bt_probe.dxl import protocol as p
 
 if TYPE_CHECKING:
     from bt_probe.dxl.physics_link import PhysicsJoints
-    from bt_probe.robot_model import RobotDescription
+    from bt_probe.model.robot_description import RobotDescription
 
 COUNTS_PER_REV = 4096
 VELOCITY_UNIT_RPM = 0.229
@@ -972,7 +972,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from bt_probe.errors import BtProbeError
-    from bt_probe.robot_model import load_robot
+    from bt_probe.model.robot_description import load_robot
 
     def fail(message: str) -> int:
         print(f"error: {message}", file=sys.stderr)
@@ -1056,8 +1056,8 @@ def _physics_joints(robot: RobotDescription, args: argparse.Namespace) -> Physic
     """
     from bt_probe.backends.pybullet_sim import PyBulletBackend
     from bt_probe.dxl.physics_link import PhysicsJoints
-    from bt_probe.gait import start_pose
-    from bt_probe.testbed import load_testbed
+    from bt_probe.model.testbed import load_testbed
+    from bt_probe.walk.gait import start_pose
 
     testbed = load_testbed(args.testbed or "experiment-a")
     start = start_pose(robot, testbed, args.gait, args.stance, tuple(args.start_offset))

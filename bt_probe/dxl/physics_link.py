@@ -32,11 +32,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from bt_probe.backend import Sensing, Truth
 from bt_probe.dxl.emulator import COUNTS_PER_REV, JointGoal
-from bt_probe.gait import StartPose
-from bt_probe.pose import Pose
-from bt_probe.robot_model import RobotDescription
+from bt_probe.model.pose import Pose
+from bt_probe.model.robot_description import RobotDescription
+from bt_probe.robot.backend import Sensing, Truth
+from bt_probe.walk.gait import StartPose
 
 RAD_PER_COUNT = 2.0 * math.pi / COUNTS_PER_REV
 

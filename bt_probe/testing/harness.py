@@ -2,7 +2,7 @@
 
 The harness does what the runner does, minus the walk: `make_robot` loads a robot and a
 testbed, stands the robot in its start stance on the `KinematicBackend` and seeds the
-blackboard, all through `bt_probe.runner.prepare`, so a test starts from exactly the state a
+blackboard, all through `bt_probe.run.runner.prepare`, so a test starts from exactly the state a
 real run starts from. `Ticker` makes any py_trees behaviour the root of a tree, sets it up
 with the robot, and runs the runner's control period (tick the tree, apply the commands,
 step the backend) one tick at a time, keeping the status and the stability margin of every
@@ -32,11 +32,11 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Access, Status
 
-from bt_probe import runner
-from bt_probe.footholds import FootholdLedger
-from bt_probe.geometry import stability_margin
-from bt_probe.robot import Robot
-from bt_probe.testbed import Testbed
+from bt_probe.model.testbed import Testbed
+from bt_probe.robot.facade import Robot
+from bt_probe.run import runner
+from bt_probe.walk.footholds import FootholdLedger
+from bt_probe.walk.geometry import stability_margin
 
 __all__ = [
     "Ticker",
@@ -63,8 +63,8 @@ def make_robot(
 ) -> tuple[Robot, FootholdLedger, Testbed]:
     """A robot standing in its start stance on the kinematic backend, blackboard seeded.
 
-    Everything is set up by `bt_probe.runner.prepare`, exactly as for a run: the blackboard
-    is cleared and seeded with every shared key of `bt_probe.blackboard_schema` (the ledger,
+    Everything is set up by `bt_probe.run.runner.prepare`, exactly as for a run: the blackboard
+    is cleared and seeded with every shared key of `bt_probe.walk.blackboard_schema` (the ledger,
     an empty probe list, no outcome, the testbed's goal, gait step 0, the robot's probe
     legs, 0 steps). The walk tree `prepare` builds is discarded.
 

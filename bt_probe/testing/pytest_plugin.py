@@ -98,7 +98,7 @@ def bt_tick(bt_robot: Callable[..., tuple]) -> Callable[..., Ticker]:
         if isinstance(subject, Behaviour):
             root = subject
         else:
-            from bt_probe.tree_loader import load_tree
+            from bt_probe.bt.loader import load_tree
 
             root = load_tree(subject, main=tree_id).root
         return Ticker(root, robot, detector=detector)

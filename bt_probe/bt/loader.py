@@ -1,0 +1,1146 @@
+"""Load BehaviorTree.CPP v4 XML (as Groot2 saves it) into a py_trees tree, checking it first.
+
+What a file may hold:
+
+- `<root BTCPP_format="4" [main_tree_to_execute="ID"]>`; any other (or no) format is an error.
+- Several `<BehaviorTree ID>`, each with exactly one root node.
+- `<include path="..."/>`, relative to the including file (missing files and include cycles
+  are errors at the include's line; a file reached twice by different routes is read once).
+- At most one `<TreeNodesModel>` per file. Its entries are checked against the registry: an
+  unknown node, a kind, port, direction, type or default that contradicts the registry's
+  declaration is an error. `<SubTree ID>` entries declare a subtree's ports: defaults fill in
+  ports a `<SubTree>` element leaves out, ports without a default must be remapped.
+- Nodes by their registered tag (`<ProbeStep leg="{leg}"/>`), or the v3 explicit form
+  `<Action ID="ProbeStep" .../>` (also Condition, Control, Decorator).
+- `<SubTree ID="X" port="{parent_key}" other="literal" same="{=}" _autoremap="true"/>`.
+- Comments, and Groot2/BT.CPP metadata attributes (`editable`, `_fullpath`, `_uid`,
+  `_description`), which are ignored.
+
+Refused with a "not supported" error, never ignored: BT.CPP scripting (`<Script>`,
+`<ScriptCondition>`, `<Precondition>`), the pre/post-condition attributes (`_skipIf`,
+`_successIf`, `_failureIf`, `_while`, `_onSuccess`, `_onFailure`, `_onHalted`, `_post`), v3's
+`__shared_blackboard` and `<SubTreePlus>`, `ros_pkg` includes, and any other attribute starting
+with `_`.
+
+Main tree: `main` (the argument), else `main_tree_to_execute`, else the one obvious tree: the
+only `<BehaviorTree>` of the file given (or, if it has none, of all files read), else the only
+one of those that no `<SubTree>` uses. Anything else ("no main tree among several") is an error.
+
+SubTree scoping (BT.CPP gives every SubTree instance its own blackboard) is done at load time
+by rewriting keys. Inside an expanded instance, a `{port}` the `<SubTree>` element remaps to
+`{parent_key}` becomes the parent's key; a port given a literal becomes that literal (and is
+type-checked against the ports it reaches; an error names the `<SubTree>` line); with
+`_autoremap="true"` every key not starting with `_` maps to the same name in the parent; every
+other key is private to the instance: `_s<N>_<ID>__<key>`, N numbering SubTree instances in
+tree order. (The form is a valid `{key}` for `bt_probe.bt.ports`, which allows only identifiers.)
+Each instance is a pass-through `SubTreeNode` decorator whose `bt_meta.kind` is "SubTree".
+
+Every behaviour built gets `bt_meta` (`NodeMeta`: type, kind, ports as written after key
+remapping, the chain of SubTree IDs it sits in, file, line) and `bt_local_ports` (its ports as
+written in its own tree, before remapping; the exporter writes these back).
+
+`validate(paths)` reports every problem (one `TreeError` each, `file:line: message`);
+`load_tree` runs the same checks and raises the first.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+from py_trees.common import Status
+
+from bt_probe.bt.ports import REQUIRED, Port, PortError, blackboard_reference
+from bt_probe.bt.registry import NodeMeta, NodeType, Registry
+from bt_probe.bt.xml_reader import Element, TreeError, parse_file
+from bt_probe.errors import BtProbeError
+
+__all__ = [
+    "MAX_NODES",
+    "LoadedTree",
+    "SubTreeNode",
+    "TreeError",
+    "load_tree",
+    "type_aliases",
+    "type_name",
+    "validate",
+]
+
+#: A tree may expand (through its SubTrees) to at most this many nodes...
+MAX_NODES = 10_000
+#: ...and checking all the trees of one file may visit at most this many.
+MAX_TOTAL_NODES = 50_000
+
+EXPLICIT_TAGS = ("Action", "Condition", "Control", "Decorator")
+MODEL_TAGS = (*EXPLICIT_TAGS, "SubTree")
+#: Attributes Groot2 / BT.CPP write as metadata: accepted anywhere and ignored.
+METADATA_ATTRS = frozenset({"editable", "_fullpath", "_uid", "_description"})
+#: BT.CPP pre/post-condition scripts: refused.
+SCRIPT_ATTRS = (
+    "_skipIf",
+    "_successIf",
+    "_failureIf",
+    "_while",
+    "_onSuccess",
+    "_onFailure",
+    "_onHalted",
+    "_post",
+)
+#: BT.CPP's scripting nodes: refused unless a registered node type takes the name.
+SCRIPT_NODES = frozenset({"Script", "ScriptCondition", "Precondition"})
+#: BT.CPP v4 built-ins, to tell "not supported" from "unknown" when the registry lacks one.
+BTCPP_BUILTINS = frozenset(
+    {
+        "AlwaysFailure",
+        "AlwaysSuccess",
+        "SetBlackboard",
+        "UnsetBlackboard",
+        "Sleep",
+        "WasEntryUpdated",
+        "Sequence",
+        "SequenceWithMemory",
+        "ReactiveSequence",
+        "Fallback",
+        "ReactiveFallback",
+        "Parallel",
+        "ParallelAll",
+        "IfThenElse",
+        "WhileDoElse",
+        "Switch2",
+        "Switch3",
+        "Switch4",
+        "Switch5",
+        "Switch6",
+        "ManualSelector",
+        "Inverter",
+        "ForceSuccess",
+        "ForceFailure",
+        "Repeat",
+        "RetryUntilSuccessful",
+        "KeepRunningUntilFailure",
+        "Timeout",
+        "Delay",
+        "RunOnce",
+        "SkipUnlessUpdated",
+        "WaitValueUpdate",
+        "LoopInt",
+        "LoopBool",
+        "LoopDouble",
+        "LoopString",
+        "EntryUpdatedAction",
+        "EntryUpdatedDecorator",
+        "SubTreePlus",
+    }
+)
+#: Ports that name a blackboard entry by its bare name (BT.CPP's `output_key="the_answer"`):
+#: inside a SubTree the name is rewritten like a `{key}`, so SubTree scoping holds for them.
+KEY_NAME_PORTS = frozenset({("SetBlackboard", "output_key"), ("UnsetBlackboard", "key")})
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_ROOT_ATTRS = ("BTCPP_format", "main_tree_to_execute")
+_BOOL_TEXT = {"true": True, "1": True, "false": False, "0": False}
+
+#: How BT.CPP / Groot2 name the port types bt_probe uses, and what else means the same type.
+_TYPE_NAMES: dict[type, tuple[str, ...]] = {
+    str: (
+        "std::string",
+        "string",
+        "str",
+        "std::basic_string<char>",
+        "std::__cxx11::basic_string<char, std::char_traits<char>, std::allocator<char> >",
+    ),
+    int: (
+        "int",
+        "int32_t",
+        "int64_t",
+        "std::int32_t",
+        "std::int64_t",
+        "long",
+        "long long",
+        "unsigned",
+        "unsigned int",
+        "unsigned long",
+        "uint32_t",
+        "uint64_t",
+        "size_t",
+        "short",
+    ),
+    float: ("double", "float"),
+    bool: ("bool",),
+}
+
+
+def type_name(kind: type) -> str:
+    """The BT.CPP name of a port type (`std::string`, `int`, `double`, `bool`, or the class's)."""
+    names = _TYPE_NAMES.get(kind)
+    return names[0] if names else kind.__name__
+
+
+def type_aliases(kind: type) -> tuple[str, ...]:
+    return _TYPE_NAMES.get(kind, (type_name(kind),))
+
+
+def _model_type(text: str) -> type | None:
+    text = text.strip()
+    for kind, names in _TYPE_NAMES.items():
+        if text in names:
+            return kind
+    return None
+
+
+def _default_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+class SubTreeNode(py_trees.decorators.Decorator):
+    """One instance of a `<SubTree>`: passes its child's status through unchanged.
+
+    `subtree_id` is the BehaviorTree it expands; `bt_local_ports` the remapping as written
+    (plus TreeNodesModel defaults); `autoremap` its `_autoremap`; `key_prefix` the prefix of
+    the keys private to this instance.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        child: py_trees.behaviour.Behaviour,
+        subtree_id: str = "",
+        autoremap: bool = False,
+        key_prefix: str = "",
+    ) -> None:
+        super().__init__(name=name, child=child)
+        self.subtree_id = subtree_id
+        self.autoremap = autoremap
+        self.key_prefix = key_prefix
+
+    def update(self) -> Status:
+        return self.decorated.status
+
+
+@dataclass
+class LoadedTree:
+    """A loaded tree: the py_trees root, the main tree's ID, the files read, the trees by ID."""
+
+    root: py_trees.behaviour.Behaviour
+    main_id: str
+    files: list[Path]
+    trees: dict[str, Element]
+
+
+# -- internal structures ------------------------------------------------------------------
+
+
+@dataclass
+class _TreeDef:
+    id: str
+    element: Element
+    file_index: int
+    ok: bool = True  # has exactly one root node
+
+    @property
+    def body(self) -> Element | None:
+        return self.element.children[0] if self.ok else None
+
+
+@dataclass
+class _ModelPort:
+    name: str
+    direction: str
+    type: str | None
+    default: str | None
+    line: int
+
+
+@dataclass
+class _Model:
+    tag: str
+    id: str
+    element: Element
+    ports: dict[str, _ModelPort] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Value:
+    """A port value after remapping: `{key}` text, or a literal and where it was written."""
+
+    text: str
+    origin: tuple[str, int] | None = None  # the <SubTree> element a literal came from
+    what: str = ""  # e.g. SubTree 'X' port 'p'="v"
+
+
+@dataclass
+class _Scope:
+    parent: _Scope | None
+    remap: dict[str, _Value]
+    autoremap: bool
+    prefix: str
+    path: tuple[str, ...]  # tree IDs from the main tree down to this instance's tree
+
+    def resolve(self, key: str) -> _Value:
+        if self.parent is None:
+            return _Value("{" + key + "}")
+        if key in self.remap:
+            return self.remap[key]
+        if self.autoremap and not key.startswith("_"):
+            return self.parent.resolve(key)
+        return _Value("{" + self.prefix + key + "}")
+
+
+def _sanitize(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_]", "_", text) or "tree"
+
+
+def _suggest(name: str, candidates: Iterable[str]) -> str:
+    close = difflib.get_close_matches(name, sorted(set(candidates)), n=3, cutoff=0.6)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(f"'{c}'" for c in close) + "?)"
+
+
+def _a(word: str) -> str:
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
+
+
+def _bool_attr(text: str) -> bool | None:
+    return _BOOL_TEXT.get(text.strip().lower())
+
+
+def _validate_children_hook():
+    try:
+        from bt_probe.bt import builtins as bt_nodes
+    except ImportError:  # pragma: no cover - bt_nodes ships with bt_probe
+        return None
+    return getattr(bt_nodes, "validate_children", None)
+
+
+class _BudgetError(Exception):
+    """Checking the file has visited more than MAX_TOTAL_NODES nodes."""
+
+
+class _Loader:
+    def __init__(self, registry: Registry) -> None:
+        self.registry = registry
+        self.errors: list[tuple[int, int, int, TreeError]] = []
+        self._seen: set[tuple[str, int, str]] = set()
+        self.files: list[Path] = []
+        self._file_index: dict[str, int] = {}
+        self._real: dict[str, str] = {}  # realpath -> shown name, for files read
+        self.trees: dict[str, _TreeDef] = {}
+        self.models: list[_Model] = []  # every entry of every file's TreeNodesModel
+        self.subtree_models: dict[str, _Model] = {}  # SubTree ID -> its (first) model
+        self.used_as_subtree: set[str] = set()
+        self.instances = 0
+        self.visited = 0
+        self.reached: set[str] = set()
+        self.tree_files: set[str] = set()  # files holding a <BehaviorTree>, even a broken one
+        self._keys_memo: dict[str, set[str]] = {}
+        self._size_memo: dict[str, int] = {}
+        self.validate_children = _validate_children_hook()
+
+    # -- errors ---------------------------------------------------------------------------
+
+    def error(self, file: str, line: int, message: str) -> None:
+        err = TreeError(file, line, message)
+        if err.key() in self._seen:
+            return
+        self._seen.add(err.key())
+        order = self._file_index.get(file, len(self._file_index))
+        self.errors.append((order, line, len(self.errors), err))
+
+    def at(self, el: Element, message: str) -> None:
+        self.error(el.file, el.line, message)
+
+    def sorted_errors(self) -> list[TreeError]:
+        return [e for *_, e in sorted(self.errors, key=lambda t: t[:3])]
+
+    # -- phase 1: read files ----------------------------------------------------------------
+
+    def read(self, path: Path, shown: str, stack: tuple[str, ...] = ()) -> Element | None:
+        real = os.path.realpath(path)
+        self._real[real] = shown
+        self._file_index.setdefault(shown, len(self._file_index))
+        try:
+            root = parse_file(path, shown)
+        except TreeError as e:
+            self.error(e.file, e.line, e.message)
+            return None
+        self.files.append(path)
+        stack = (*stack, real)
+        if root.tag != "root":
+            self.at(root, f'the root element must be <root BTCPP_format="4">, not <{root.tag}>')
+            return root
+        self._check_root_attrs(root)
+        n_models = 0
+        for child in root.children:
+            if child.tag == "include":
+                self._include(child, stack)
+            elif child.tag == "BehaviorTree":
+                self._tree(child)
+            elif child.tag == "TreeNodesModel":
+                n_models += 1
+                if n_models > 1:
+                    self.at(child, "a file may hold only one <TreeNodesModel>")
+                else:
+                    self._model(child)
+            else:
+                self.at(
+                    child,
+                    f"unexpected <{child.tag}> in <root> "
+                    "(expected <BehaviorTree>, <include> or <TreeNodesModel>)",
+                )
+        return root
+
+    def _check_root_attrs(self, root: Element) -> None:
+        fmt = root.get("BTCPP_format")
+        if fmt is None:
+            self.at(
+                root,
+                'missing BTCPP_format="4" on <root> '
+                "(only BehaviorTree.CPP v4 files are supported; Groot2 saves v4)",
+            )
+        elif fmt.strip() != "4":
+            self.at(root, f'BTCPP_format="{fmt}" is not supported (only format 4)')
+        for name in root.attrs:
+            if name in _ROOT_ATTRS or name in METADATA_ATTRS:
+                continue
+            if name == "xmlns" or name.startswith(("xmlns:", "xsi:")):
+                continue
+            self.at(root, f"unknown attribute '{name}' on <root>")
+
+    def _include(self, el: Element, stack: tuple[str, ...]) -> None:
+        for name in el.attrs:
+            if name == "ros_pkg":
+                self.at(el, "<include ros_pkg=...> is not supported (give a path)")
+                return
+            if name != "path" and name not in METADATA_ATTRS:
+                self.at(el, f"unknown attribute '{name}' on <include>")
+        rel = el.get("path")
+        if not rel or not rel.strip():
+            self.at(el, '<include> needs a path="..." attribute')
+            return
+        target = Path(rel.strip())
+        if not target.is_absolute():
+            target = Path(el.file).parent / target
+        shown = os.path.normpath(str(target))
+        real = os.path.realpath(target)
+        if real in stack:
+            chain = [self._real.get(r, r) for r in stack[stack.index(real) :]]
+            self.at(el, "include cycle: " + " -> ".join([*chain, shown]))
+            return
+        if real in self._real:  # already read by another route
+            return
+        if not target.exists():
+            self.at(el, f"included file '{rel}' not found ({shown})")
+            return
+        self.read(target, shown, stack)
+
+    def _tree(self, el: Element) -> None:
+        self.tree_files.add(el.file)
+        tid = el.get("ID")
+        for name in el.attrs:
+            if name != "ID" and name not in METADATA_ATTRS:
+                self.at(el, f"unknown attribute '{name}' on <BehaviorTree>")
+        if tid is None or not tid.strip():
+            self.at(el, '<BehaviorTree> needs an ID="..." attribute')
+            return
+        if tid in self.trees:
+            old = self.trees[tid].element
+            self.at(el, f"BehaviorTree '{tid}' is defined twice (first at {old.file}:{old.line})")
+            return
+        tdef = _TreeDef(tid, el, self._file_index.get(el.file, 0))
+        if len(el.children) != 1:
+            self.at(
+                el, f"BehaviorTree '{tid}' must have exactly one root node, has {len(el.children)}"
+            )
+            tdef.ok = False
+        self.trees[tid] = tdef
+        for node in el.iter():
+            if node.tag == "SubTree" and node.get("ID"):
+                self.used_as_subtree.add(node.attrs["ID"])
+
+    def _model(self, el: Element) -> None:
+        ids: dict[str, Element] = {}
+        for name in el.attrs:
+            if name not in METADATA_ATTRS:
+                self.at(el, f"unknown attribute '{name}' on <TreeNodesModel>")
+        for entry in el.children:
+            if entry.tag not in MODEL_TAGS:
+                self.at(
+                    entry,
+                    f"unexpected <{entry.tag}> in <TreeNodesModel> "
+                    "(expected Action, Condition, Control, Decorator or SubTree)",
+                )
+                continue
+            mid = entry.get("ID")
+            if not mid:
+                self.at(entry, f"<{entry.tag}> in <TreeNodesModel> needs an ID attribute")
+                continue
+            for name in entry.attrs:
+                if name != "ID" and name not in METADATA_ATTRS:
+                    self.at(entry, f"unknown attribute '{name}' on TreeNodesModel entry '{mid}'")
+            if mid in ids:
+                old = ids[mid]
+                self.at(entry, f"TreeNodesModel declares '{mid}' twice (first at line {old.line})")
+                continue
+            ids[mid] = entry
+            model = _Model(entry.tag, mid, entry)
+            for port_el in entry.children:
+                if port_el.tag in ("description", "MetadataFields"):
+                    continue
+                if port_el.tag not in ("input_port", "output_port", "inout_port"):
+                    self.at(port_el, f"unexpected <{port_el.tag}> in TreeNodesModel entry '{mid}'")
+                    continue
+                pname = port_el.get("name")
+                if not pname:
+                    self.at(port_el, f"<{port_el.tag}> of '{mid}' needs a name attribute")
+                    continue
+                for name in port_el.attrs:
+                    if name not in ("name", "type", "default") and name not in METADATA_ATTRS:
+                        self.at(port_el, f"unknown attribute '{name}' on <{port_el.tag}>")
+                if pname in model.ports:
+                    self.at(port_el, f"TreeNodesModel entry '{mid}' declares port '{pname}' twice")
+                    continue
+                model.ports[pname] = _ModelPort(
+                    pname,
+                    port_el.tag.removesuffix("_port"),
+                    port_el.get("type"),
+                    port_el.get("default"),
+                    port_el.line,
+                )
+            self._add_model(model)
+
+    def _add_model(self, model: _Model) -> None:
+        """Keep every model entry (each file's is checked); one model per SubTree ID."""
+        self.models.append(model)
+        if model.tag != "SubTree":
+            return
+        old = self.subtree_models.get(model.id)
+        if old is None:
+            self.subtree_models[model.id] = model
+            return
+
+        def ports(m: _Model) -> dict[str, tuple[str, str | None]]:
+            return {p.name: (p.direction, p.default) for p in m.ports.values()}
+
+        if ports(old) != ports(model):
+            self.at(
+                model.element,
+                f"TreeNodesModel: SubTree '{model.id}' is declared with other ports at "
+                f"{old.element.file}:{old.element.line}",
+            )
+
+    # -- phase 2: check the TreeNodesModel against the registry -----------------------------
+
+    def check_models(self) -> None:
+        for model in self.models:
+            el = model.element
+            if model.tag == "SubTree":
+                if model.id not in self.trees:
+                    self.at(
+                        el,
+                        f"TreeNodesModel declares SubTree '{model.id}', but there is no "
+                        f'<BehaviorTree ID="{model.id}">' + _suggest(model.id, self.trees),
+                    )
+                continue
+            nt = self.registry.get(model.id)
+            if nt is None:
+                self.at(
+                    el,
+                    f"TreeNodesModel declares '{model.id}', which is not a registered node type"
+                    + _suggest(model.id, self.registry.names()),
+                )
+                continue
+            if nt.kind != model.tag:
+                self.at(
+                    el,
+                    f"TreeNodesModel declares '{model.id}' as {_a(model.tag)}, "
+                    f"but it is registered as {_a(nt.kind)}",
+                )
+            for mp in model.ports.values():
+                self._check_model_port(model, nt, mp)
+
+    def _check_model_port(self, model: _Model, nt: NodeType, mp: _ModelPort) -> None:
+        file = model.element.file
+        port = nt.port(mp.name)
+        if port is None:
+            known = ", ".join(p.name for p in nt.ports) or "none"
+            self.error(
+                file,
+                mp.line,
+                f"TreeNodesModel: {nt.name} has no port '{mp.name}' (its ports: {known})"
+                + _suggest(mp.name, [p.name for p in nt.ports]),
+            )
+            return
+        if port.direction != mp.direction:
+            self.error(
+                file,
+                mp.line,
+                f"TreeNodesModel: {nt.name} port '{mp.name}' is {_a(mp.direction)} port here, "
+                f"but {_a(port.direction)} port in the registry",
+            )
+        if mp.type:
+            mt = _model_type(mp.type)
+            if mt is not None and port.type in _TYPE_NAMES and mt is not port.type:
+                self.error(
+                    file,
+                    mp.line,
+                    f"TreeNodesModel: {nt.name} port '{mp.name}' has type '{mp.type}' here, "
+                    f"but '{type_name(port.type)}' in the registry",
+                )
+        if mp.default is not None:
+            if port.default is REQUIRED:
+                self.error(
+                    file,
+                    mp.line,
+                    f"TreeNodesModel: {nt.name} port '{mp.name}' has default '{mp.default}' "
+                    "here, but is required (has no default) in the registry",
+                )
+                return
+            try:
+                same = port.parse_literal(mp.default) == port.parse_literal(port.default)
+            except PortError:
+                same = mp.default == _default_text(port.default)
+            if not same:
+                self.error(
+                    file,
+                    mp.line,
+                    f"TreeNodesModel: {nt.name} port '{mp.name}' has default '{mp.default}' "
+                    f"here, but '{_default_text(port.default)}' in the registry",
+                )
+
+    # -- phase 3: the main tree -----------------------------------------------------------
+
+    def choose_main(self, root: Element, main: str | None) -> str | None:
+        if main is not None:
+            if main not in self.trees:
+                self.at(
+                    root,
+                    f"no BehaviorTree '{main}' to run (trees: {', '.join(self.trees) or 'none'})"
+                    + _suggest(main, self.trees),
+                )
+                return None
+            return main
+        named = root.get("main_tree_to_execute")
+        if named is not None:
+            if named not in self.trees:
+                self.at(
+                    root,
+                    f'main_tree_to_execute="{named}" names no BehaviorTree '
+                    f"(trees: {', '.join(self.trees) or 'none'})" + _suggest(named, self.trees),
+                )
+                return None
+            return named
+        own = [t for t in self.trees.values() if t.element.file == root.file]
+        candidates = own or list(self.trees.values())
+        if not candidates:
+            if not self.tree_files:
+                self.at(root, "the file defines no <BehaviorTree>")
+            return None
+        if len(candidates) == 1:
+            return candidates[0].id
+        top = [t for t in candidates if t.id not in self.used_as_subtree]
+        if len(top) == 1:
+            return top[0].id
+        names = ", ".join(t.id for t in (top or candidates))
+        self.at(
+            root,
+            f"no main tree among several ({names}): set main_tree_to_execute on <root>",
+        )
+        return None
+
+    # -- phase 4: sizes and SubTree key use ---------------------------------------------------
+
+    def size(self, tid: str, stack: tuple[str, ...] = ()) -> int:
+        if tid in self._size_memo:
+            return self._size_memo[tid]
+        tdef = self.trees.get(tid)
+        if tdef is None or tdef.body is None or tid in stack:
+            return 0
+        total = 0
+        for el in tdef.body.iter():
+            total += 1
+            sid = el.get("ID") if el.tag == "SubTree" else None
+            if sid is not None and sid in self.trees:
+                total += self.size(sid, (*stack, tid))
+        self._size_memo[tid] = total
+        return total
+
+    def check_sizes(self) -> set[str]:
+        """Report trees that expand beyond MAX_NODES; return the IDs of all trees too large."""
+        big = {tid for tid in self.trees if self.size(tid) > MAX_NODES}
+        for tid in big:
+            body = self.trees[tid].body
+            subs = {el.get("ID") for el in body.iter() if el.tag == "SubTree"} if body else set()
+            if not (subs & big):
+                el = self.trees[tid].element
+                self.at(
+                    el,
+                    f"BehaviorTree '{tid}' expands to {self.size(tid)} nodes through its "
+                    f"SubTrees, more than the limit of {MAX_NODES}",
+                )
+        return big
+
+    def keys_used(self, tid: str, stack: tuple[str, ...] = ()) -> set[str]:
+        """Blackboard keys a tree reads or writes in its own scope (its SubTree ports)."""
+        if tid in self._keys_memo:
+            return self._keys_memo[tid]
+        tdef = self.trees.get(tid)
+        if tdef is None or tdef.body is None or tid in stack:
+            return set()
+        keys: set[str] = set()
+        for el in tdef.body.iter():
+            subtree = el.tag == "SubTree"
+            for name, value in el.attrs.items():
+                if name in ("ID", "name") or name.startswith("_") or name in METADATA_ATTRS:
+                    continue
+                text = "{" + name + "}" if subtree and value.strip() == "{=}" else value
+                if (el.tag, name) in KEY_NAME_PORTS and _IDENT.match(value.strip()):
+                    keys.add(value.strip())
+                    continue
+                try:
+                    key = blackboard_reference(text)
+                except PortError:
+                    continue
+                if key is not None:
+                    keys.add(key)
+            if subtree and _bool_attr(el.get("_autoremap", "false") or "false"):
+                sid = el.get("ID") or ""
+                keys |= {k for k in self.keys_used(sid, (*stack, tid)) if not k.startswith("_")}
+        model = self.subtree_models.get(tid)
+        if model is not None and model.tag == "SubTree":
+            keys |= set(model.ports)
+        self._keys_memo[tid] = keys
+        return keys
+
+    # -- phase 5: expand and build ------------------------------------------------------------
+
+    def expand_root(self, tid: str) -> py_trees.behaviour.Behaviour | None:
+        body = self.trees[tid].body
+        if body is None:
+            return None
+        scope = _Scope(None, {}, False, "", (tid,))
+        return self.node(body, scope)
+
+    def node(self, el: Element, scope: _Scope) -> py_trees.behaviour.Behaviour | None:
+        self.visited += 1
+        if self.visited > MAX_TOTAL_NODES:
+            raise _BudgetError
+        if el.tag == "SubTree":
+            return self.subtree(el, scope)
+        explicit = el.tag in EXPLICIT_TAGS
+        type_name_ = el.get("ID") if explicit else el.tag
+        if explicit and not type_name_:
+            self.at(el, f"<{el.tag}> needs an ID attribute naming the node type")
+            self._check_children_only(el, scope)
+            return None
+        assert type_name_ is not None
+        nt = self.registry.get(type_name_)
+        if nt is None:
+            self._unknown(el, type_name_)
+            self._check_children_only(el, scope)
+            return None
+        if explicit and nt.kind != el.tag:
+            self.at(el, f'<{el.tag} ID="{type_name_}">: {type_name_} is {_a(nt.kind)}')
+
+        failed = False
+        written: dict[str, str] = {}
+        for name, value in el.attrs.items():
+            if name == "name" or (explicit and name == "ID"):
+                continue
+            if nt.port(name) is not None:
+                written[name] = value
+                continue
+            if name in SCRIPT_ATTRS:
+                self.at(el, f"{name} is not supported: bt_probe does not run BT.CPP scripts")
+                failed = True
+            elif name in METADATA_ATTRS:
+                continue
+            elif name == "_autoremap":
+                self.at(el, "_autoremap is only valid on <SubTree>")
+                failed = True
+            else:
+                known = ", ".join(p.name for p in nt.ports) or "none"
+                self.at(
+                    el,
+                    f"{type_name_}: undeclared port '{name}' (ports: {known})"
+                    + _suggest(name, [p.name for p in nt.ports]),
+                )
+                failed = True
+
+        resolved: dict[str, str] = {}
+        parsed: dict[str, Any] = {}
+        for name, value in written.items():
+            port = nt.port(name)
+            assert port is not None
+            if (nt.name, name) in KEY_NAME_PORTS:
+                value_r = self._resolve_key_name(el, scope, type_name_, name, value)
+            else:
+                value_r = self._resolve(el, scope, value, f"{type_name_}: ")
+            if value_r is None:
+                failed = True
+                continue
+            resolved[name] = value_r.text
+            ok, parsed_value = self._check_value(el, nt, port, value_r)
+            if ok:
+                parsed[name] = parsed_value
+            else:
+                failed = True
+        for port in nt.ports:
+            if port.required and port.name not in written:
+                self.at(el, f"{type_name_}: missing required port '{port.name}'")
+                failed = True
+
+        children = [self.node(c, scope) for c in el.children]
+        n = len(el.children)
+        count_problem = self._count_problem(nt, n)
+        if count_problem:
+            self.at(el, count_problem)
+            failed = True
+        elif (check := self._children_check(nt)) is not None:
+            try:
+                problem = check(nt.name, dict(parsed), n)
+            except Exception as e:  # a bug in the hook must not hide the tree's other errors
+                problem = f"cannot check children: {type(e).__name__}: {e}"
+            if problem:
+                self.at(el, f"{type_name_}: {problem}" if type_name_ not in problem else problem)
+                failed = True
+        if failed or any(c is None for c in children):
+            return None
+
+        name = el.get("name") or type_name_
+        try:
+            behaviour = nt.factory(name, parsed, list(children))  # type: ignore[arg-type]
+        except Exception as e:
+            self.at(el, f"{type_name_}: cannot build: {e}")
+            return None
+        behaviour.bt_meta = NodeMeta(  # type: ignore[attr-defined]
+            type=type_name_,
+            kind=nt.kind,
+            ports=resolved,
+            subtree=scope.path[1:],
+            file=el.file,
+            line=el.line,
+        )
+        behaviour.bt_local_ports = dict(written)  # type: ignore[attr-defined]
+        return behaviour
+
+    def _children_check(self, nt: NodeType):
+        """The built-ins' `validate_children(name, ports, n)` for a built-in node, else None.
+
+        A BuiltinNodeType's own `check(ports, n)` is the same test without the lookup
+        (validate_children rebuilds the built-in list on every call), so use it when present;
+        the child count it also checks is already checked here.
+        """
+        own = getattr(nt, "check", None)
+        if callable(own):
+            return lambda _name, ports, n: own(ports, n)
+        if nt.origin == "builtin" and not hasattr(nt, "check"):
+            return self.validate_children
+        return None
+
+    def _unknown(self, el: Element, name: str) -> None:
+        if name in self.trees:
+            self.at(el, f'<{name}> names a BehaviorTree: write <SubTree ID="{name}"/>')
+        elif name in SCRIPT_NODES:
+            self.at(el, f"<{name}> is not supported: bt_probe does not run BT.CPP scripts")
+        elif name == "SubTreePlus":
+            self.at(el, '<SubTreePlus> is not supported: use <SubTree> with _autoremap="true"')
+        elif name in BTCPP_BUILTINS:
+            self.at(el, f"<{name}> (a BehaviorTree.CPP built-in) is not supported by bt_probe")
+        elif name in ("root", "BehaviorTree", "include", "TreeNodesModel"):
+            self.at(el, f"<{name}> cannot appear inside a tree")
+        else:
+            self.at(
+                el,
+                f"unknown node type '{name}'" + _suggest(name, [*self.registry.names(), "SubTree"]),
+            )
+
+    def _check_children_only(self, el: Element, scope: _Scope) -> None:
+        for child in el.children:
+            self.node(child, scope)
+
+    @staticmethod
+    def _count_problem(nt: NodeType, n: int) -> str | None:
+        lo, hi = nt.min_children, nt.max_children
+        if hi == 0 and n > 0:
+            return f"{nt.name} is a leaf ({nt.kind}) and takes no children, but has {n}"
+        if lo == hi == 1 and n != 1:
+            return f"{nt.kind.lower()} {nt.name} needs exactly 1 child, has {n}"
+        if n < lo:
+            kind = nt.kind.lower()
+            return f"{kind} {nt.name} needs at least {lo} child{'ren' if lo > 1 else ''}, has {n}"
+        if hi is not None and n > hi:
+            return f"{nt.kind.lower()} {nt.name} takes at most {hi} children, has {n}"
+        return None
+
+    def _resolve(self, el: Element, scope: _Scope, text: str, what: str) -> _Value | None:
+        try:
+            key = blackboard_reference(text)
+        except PortError as e:
+            self.at(el, f"{what}{e}")
+            return None
+        if key is None:
+            return _Value(text)
+        return scope.resolve(key)
+
+    def _resolve_key_name(
+        self, el: Element, scope: _Scope, type_name_: str, port: str, text: str
+    ) -> _Value | None:
+        """A port holding a bare entry name (or `{name}`): rename it as SubTree scoping says."""
+        bare = text.strip()
+        braced = bare.startswith("{") and bare.endswith("}")
+        key = bare[1:-1].strip() if braced else bare
+        if not _IDENT.match(key):
+            return _Value(text)  # not a plain name: the node's own check decides
+        value = scope.resolve(key)
+        ref = blackboard_reference(value.text)
+        if ref is None:
+            self.at(
+                el,
+                f"{type_name_}: port '{port}' names entry '{key}', which the enclosing "
+                f"SubTree sets to the literal {value.text!r}; remap it to a {{key}} instead",
+            )
+            return None
+        return _Value("{" + ref + "}" if braced else ref)
+
+    def _check_value(
+        self, el: Element, nt: NodeType, port: Port, value: _Value
+    ) -> tuple[bool, Any]:
+        try:
+            key = blackboard_reference(value.text)
+        except PortError as e:  # a literal from a SubTree that looks like a broken reference
+            key, problem = None, str(e)
+        else:
+            if key is not None:
+                return True, value.text
+            problem = None
+        if problem is None and port.direction != "input":
+            problem = (
+                f"{port.direction} port '{port.name}' needs a blackboard key "
+                f"'{{key}}', got literal {value.text!r}"
+            )
+        if problem is None:
+            try:
+                return True, port.parse_literal(value.text)
+            except PortError as e:
+                problem = str(e)
+        if value.origin is not None:
+            file, line = value.origin
+            self.error(
+                file, line, f"{value.what} reaches {nt.name} at {el.file}:{el.line}: {problem}"
+            )
+        else:
+            self.at(el, f"{nt.name}: {problem}")
+        return False, None
+
+    def subtree(self, el: Element, scope: _Scope) -> py_trees.behaviour.Behaviour | None:
+        sid = el.get("ID")
+        failed = False
+        if el.children:
+            self.at(el, f"<SubTree> takes no children, has {len(el.children)}")
+            failed = True
+        if not sid:
+            self.at(el, '<SubTree> needs an ID="..." attribute naming a BehaviorTree')
+            return None
+        autoremap = False
+        local: dict[str, str] = {}
+        for name, value in el.attrs.items():
+            if name in ("ID", "name"):
+                continue
+            if name == "_autoremap":
+                flag = _bool_attr(value)
+                if flag is None:
+                    self.at(el, f"_autoremap must be true or false, got {value!r}")
+                    failed = True
+                else:
+                    autoremap = flag
+            elif name in SCRIPT_ATTRS:
+                self.at(el, f"{name} is not supported: bt_probe does not run BT.CPP scripts")
+                failed = True
+            elif name == "__shared_blackboard":
+                self.at(
+                    el, '__shared_blackboard (BT.CPP v3) is not supported: use _autoremap="true"'
+                )
+                failed = True
+            elif name in METADATA_ATTRS:
+                continue
+            elif name.startswith("_"):
+                self.at(el, f"unknown attribute '{name}' on <SubTree> (ports cannot start with _)")
+                failed = True
+            else:
+                local[name] = value
+        if sid not in self.trees:
+            self.at(el, f"unknown SubTree ID '{sid}'" + _suggest(sid, self.trees))
+            return None
+        if sid in scope.path:
+            cycle = " -> ".join([*scope.path[scope.path.index(sid) :], sid])
+            self.at(el, f"SubTree recursion: {cycle}")
+            return None
+
+        model = self.subtree_models.get(sid)
+        if model is not None and model.tag == "SubTree":
+            for mp in model.ports.values():
+                if mp.name in local or autoremap:
+                    continue
+                if mp.default is None:
+                    self.at(
+                        el,
+                        f"SubTree '{sid}' needs port '{mp.name}' (declared without a default in "
+                        f"the TreeNodesModel at {model.element.file}:{mp.line})",
+                    )
+                    failed = True
+                else:
+                    local[mp.name] = mp.default
+        used = self.keys_used(sid)
+        for name in local:
+            if name not in used:
+                known = ", ".join(sorted(used)) or "none"
+                self.at(
+                    el,
+                    f"SubTree '{sid}' has no port '{name}' (its keys: {known})"
+                    + _suggest(name, used),
+                )
+                failed = True
+
+        remap: dict[str, _Value] = {}
+        for name, value in local.items():
+            text = "{" + name + "}" if value.strip() == "{=}" else value
+            where = f"SubTree '{sid}' port '{name}'"
+            v = self._resolve(el, scope, text, f"{where}: ")
+            if v is None:
+                failed = True
+                continue
+            if v.origin is None and blackboard_reference(v.text) is None:
+                v = _Value(v.text, (el.file, el.line), f'{where}="{v.text}"')
+            remap[name] = v
+        if failed:
+            self._expand_for_errors(sid, scope, remap, autoremap)
+            return None
+
+        self.instances += 1
+        self.reached.add(sid)
+        prefix = f"_s{self.instances}_{_sanitize(sid)}__"
+        child_scope = _Scope(scope, remap, autoremap, prefix, (*scope.path, sid))
+        body = self.trees[sid].body
+        if body is None:
+            return None
+        child = self.node(body, child_scope)
+        if child is None:
+            return None
+        node = SubTreeNode(el.get("name") or sid, child, sid, autoremap, prefix)
+        node.bt_meta = NodeMeta(  # type: ignore[attr-defined]
+            type="SubTree",
+            kind="SubTree",
+            ports={k: v.text for k, v in remap.items()},
+            subtree=child_scope.path[1:],
+            file=el.file,
+            line=el.line,
+        )
+        node.bt_local_ports = dict(local)  # type: ignore[attr-defined]
+        return node
+
+    def _expand_for_errors(
+        self, sid: str, scope: _Scope, remap: dict[str, _Value], autoremap: bool
+    ) -> None:
+        """Check a SubTree's body even when its <SubTree> element is broken."""
+        body = self.trees[sid].body
+        if body is not None:
+            self.reached.add(sid)
+            self.instances += 1
+            prefix = f"_s{self.instances}_{_sanitize(sid)}__"
+            self.node(body, _Scope(scope, remap, autoremap, prefix, (*scope.path, sid)))
+
+
+def _load(
+    path_or_name: str | os.PathLike[str], registry: Registry | None, main: str | None
+) -> tuple[_Loader, py_trees.behaviour.Behaviour | None, str | None]:
+    from bt_probe.files.resources import resolve
+
+    if registry is None:
+        from bt_probe.bt.plugins import default_registry
+
+        registry = default_registry()
+    loader = _Loader(registry)
+    try:
+        path = resolve("trees", path_or_name)
+    except BtProbeError as e:
+        loader.error(str(path_or_name), 1, getattr(e, "message", str(e)))
+        return loader, None, None
+    shown = str(path_or_name) if Path(path_or_name) == path else str(path)
+    root_el = loader.read(path, shown)
+    if root_el is None or root_el.tag != "root":
+        return loader, None, None
+    loader.check_models()
+    main_id = loader.choose_main(root_el, main)
+    big = loader.check_sizes()
+    root = None
+    try:
+        if main_id is not None and main_id not in big:
+            root = loader.expand_root(main_id)
+        # Check (and discard) the trees the main tree does not use: first those no SubTree
+        # uses (their expansion covers the trees they use), then any left (cycles).
+        for pass_ in (0, 1):
+            for tid in loader.trees:
+                done = tid in loader.reached or tid == main_id or tid in big
+                if done or (pass_ == 0 and tid in loader.used_as_subtree):
+                    continue
+                loader.reached.add(tid)
+                loader.expand_root(tid)
+    except _BudgetError:
+        root = None
+        loader.at(
+            root_el,
+            f"checking this file's trees visits more than {MAX_TOTAL_NODES} nodes "
+            "(too many or too large trees)",
+        )
+    return loader, root, main_id
+
+
+def load_tree(
+    path_or_name: str | os.PathLike[str],
+    registry: Registry | None = None,
+    main: str | None = None,
+) -> LoadedTree:
+    """Load and check a tree file (a path, or a shipped tree's name); raise its first error.
+
+    `registry` defaults to `default_registry()`; `main` overrides `main_tree_to_execute`.
+    """
+    loader, root, main_id = _load(path_or_name, registry, main)
+    errors = loader.sorted_errors()
+    if errors:
+        first = errors[0]
+        first.others = errors[1:]  # type: ignore[attr-defined]
+        raise first
+    assert root is not None and main_id is not None
+    root.bt_tree_id = main_id  # type: ignore[attr-defined]
+    return LoadedTree(
+        root=root,
+        main_id=main_id,
+        files=list(loader.files),
+        trees={tid: t.element for tid, t in loader.trees.items()},
+    )
+
+
+def validate(
+    paths: Sequence[str | os.PathLike[str]] | str | os.PathLike[str],
+    registry: Registry | None = None,
+) -> list[TreeError]:
+    """Every problem of every file (and the files they include), one TreeError each."""
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    out: list[TreeError] = []
+    seen: set[tuple[str, int, str]] = set()
+    for p in paths:
+        loader, _root, _main = _load(p, registry, None)
+        for err in loader.sorted_errors():
+            if err.key() not in seen:
+                seen.add(err.key())
+                out.append(err)
+    return out

@@ -1,0 +1,1 @@
+"""The `bt-probe` command line: one parser, a module per command group."""

@@ -1,0 +1,209 @@
+"""`bt-probe classifier ...`: make a probe dataset, train the collapse SVM, evaluate it.
+
+    bt-probe classifier dataset --backend pybullet --n 2100 --seed 7 --out probes_pybullet.csv
+    bt-probe classifier train --data probes_pybullet.csv --data probes.csv --out collapse_svm.skops
+    bt-probe classifier evaluate --model collapse_svm.skops --data probes_pybullet.csv --out eval/
+
+`bt_probe.cli.main` calls `add_commands(subparsers)` while building its parser and
+`handle(args)` for the exit code (None: not a classifier command).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from bt_probe.errors import BtProbeError
+
+COMMAND = "classifier"
+
+#: What the JSON beside a kinematic dataset says about where its numbers come from.
+KINEMATIC_NOTE = (
+    "kinematic-backend data: the ideal robot on a static spring contact model (damping has "
+    "no effect; a collapse drops the load to zero at once). Not PyBullet, not hardware: the "
+    "shipped model is trained on it together with PyBullet probes (docs/classifier.md)."
+)
+#: ... and beside a PyBullet dataset.
+PYBULLET_NOTE = (
+    "PyBullet data: the hexapod multibody posed once per kind of tile (ProbeStep's own "
+    "posing), snapshotted, and each probe restored from it and pushed (ProbeStep.push) on a "
+    "tile with the probe's scaled contact stiffness, damping and strength; label: the tile's "
+    "release (probe_generate.PyBulletProber). Simulation, not hardware."
+)
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    c = subparsers.add_parser(
+        COMMAND,
+        help="collapse classifier: make a probe dataset, train the SVM, evaluate it",
+        description="The SVM collapse detector (paper Sec. IV-C): datasets, training, reports.",
+    )
+    sub = c.add_subparsers(dest="classifier_command", required=True, parser_class=type(c))
+    d = sub.add_parser("dataset", help="probe materials in simulation and write a CSV")
+    d.add_argument("--backend", choices=("kinematic", "pybullet"), default="kinematic")
+    d.add_argument("--n", type=int, default=2100, help="number of probes (default 2100)")
+    d.add_argument("--seed", type=int, default=0, help="random seed (recorded beside the CSV)")
+    d.add_argument("--out", type=Path, required=True, help="CSV file; FILE.json beside it")
+    d.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="worker processes (default 1); the rows are the same for any number",
+    )
+    t = sub.add_parser("train", help="train the SVM on datasets; MODEL + MODEL card JSON")
+    t.add_argument(
+        "--data",
+        type=Path,
+        required=True,
+        action="append",
+        help="probe CSV; give it again to train on several datasets together",
+    )
+    t.add_argument("--out", type=Path, required=True, help="model file (.skops)")
+    t.add_argument("--seed", type=int, default=0, help="random seed (recorded in the card)")
+    e = sub.add_parser("evaluate", help="confusion matrix, feature scatter, leave-one-material-out")
+    e.add_argument("--model", type=Path, help="model file (.skops); default: the shipped one")
+    e.add_argument("--data", type=Path, required=True, help="probe CSV")
+    e.add_argument("--out", type=Path, required=True, help="report directory")
+    e.add_argument("--seed", type=int, default=0, help="seed of the leave-one-out training")
+
+
+def handle(args: argparse.Namespace) -> int | None:
+    """The exit code of a classifier command; None for any other command."""
+    if getattr(args, "command", None) != COMMAND:
+        return None
+    try:
+        sub = args.classifier_command
+        if sub == "dataset":
+            return cmd_dataset(args)
+        if sub == "train":
+            return cmd_train(args)
+        return cmd_evaluate(args)
+    except BtProbeError as e:
+        print(f"bt-probe: error: {str(e).replace(chr(10), ' ')}", file=sys.stderr)
+        return e.exit_code
+
+
+def _dataset_command(args: argparse.Namespace) -> str:
+    """The command that makes this dataset again (the same rows for any --workers)."""
+    return shlex.join(
+        [
+            "bt-probe",
+            COMMAND,
+            "dataset",
+            "--backend",
+            args.backend,
+            "--n",
+            str(args.n),
+            "--seed",
+            str(args.seed),
+            "--out",
+            str(args.out),
+        ]
+    )
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from bt_probe.collapse.dataset import counts, sample_plan, write_dataset
+    from bt_probe.files.resources import resolve
+    from bt_probe.model.materials import default_materials_path
+    from bt_probe.run.probe_generation import generate
+
+    plan = sample_plan(args.n, args.seed)
+    # the inputs as they are when the probes start (the workers read them then)
+    inputs = {
+        "robot hexapod.toml": _sha256(resolve("robots", "hexapod")),
+        "materials.toml": _sha256(default_materials_path()),
+    }
+    t0 = time.perf_counter()
+    workers = max(1, min(args.workers, os.cpu_count() or 1))
+    with tqdm(total=len(plan), desc=f"{args.backend} probes", unit="probe", file=sys.stderr) as bar:
+        rows = generate(
+            plan, args.backend, workers=workers, progress=lambda k: bar.update(k - bar.n)
+        )
+    wall = time.perf_counter() - t0
+    path = write_dataset(rows, args.out)
+    meta = {
+        "command": _dataset_command(args),
+        "seed": args.seed,
+        "backend": args.backend,
+        "n": len(rows),
+        "collapsed": sum(r.collapsed for r in rows),
+        "counts": counts(rows),
+        "sha256": _sha256(path),
+        "label": "ground truth: the backend's record of whether the region gave way",
+        "inputs_sha256": inputs,
+        "generation_wall_s": round(wall, 1),
+        "workers": workers,
+    }
+    if args.backend == "kinematic":
+        meta["note"] = KINEMATIC_NOTE
+    else:
+        meta["note"] = PYBULLET_NOTE
+    meta_path = path.with_suffix(".json")
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    print(f"{len(rows)} probes ({meta['collapsed']} collapsed) -> {path}, {meta_path}")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from bt_probe.collapse.dataset import read_dataset
+    from bt_probe.collapse.svm import save, train
+
+    data = [read_dataset(d) for d in args.data]
+    model, card = train(data, seed=args.seed)
+    card["command"] = shlex.join(
+        ["bt-probe", COMMAND, "train"]
+        + [a for d in args.data for a in ("--data", str(d))]
+        + ["--out", str(args.out), "--seed", str(args.seed)]
+    )
+    model_path, card_path = save(model, card, args.out)
+    cv = card["cv_accuracy"]
+    per = ", ".join(
+        f"{name} {100 * v['mean']:.2f} %" for name, v in cv.get("per_source", {}).items()
+    )
+    held = card["held_out"]
+    print(
+        f"CV accuracy {100 * cv['mean']:.2f} % +/- {100 * cv['std']:.2f} ({per}); held-out "
+        f"{100 * held['accuracy']:.2f} %, collapses classed safe "
+        f"{held['collapsed_classed_safe']} (C={card['params']['C']}, "
+        f"gamma={card['params']['gamma']}) -> {model_path}, {card_path}"
+    )
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from bt_probe.collapse.dataset import read_dataset
+    from bt_probe.collapse.svm import evaluate_report, load
+
+    detector = load(args.model)
+    data = read_dataset(args.data)
+    written = evaluate_report(detector, data, args.out, seed=args.seed)
+    print((args.out / "evaluation.md").read_text(encoding="utf-8"), end="")
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m bt_probe.cli.classifier ...`, until bt_probe.cli.main wires the commands in."""
+    from bt_probe.cli.main import _Parser
+
+    p = _Parser(prog="bt-probe")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    add_commands(sub)
+    return handle(p.parse_args([COMMAND, *(sys.argv[1:] if argv is None else argv)])) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

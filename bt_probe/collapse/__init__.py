@@ -1,0 +1,1 @@
+"""Collapse detection: probe profiles, features, the threshold rule and the SVM, datasets."""

@@ -1,0 +1,1 @@
+"""The robot and its world: robot description, kinematics, URDF, materials, testbeds, poses."""

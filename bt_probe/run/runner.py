@@ -1,0 +1,426 @@
+"""Run a walk tree against a backend until it succeeds, fails, falls or times out.
+
+The runner is where the pieces meet (DESIGN.md §1): it loads the robot and testbed, builds the
+backend and the Robot facade, seeds the blackboard, and then, once per control period, ticks
+the tree, applies the commands, steps the backend and watches for alerts. The outcome comes
+from the tree and, where the backend has it, ground truth (a fall, the collapses).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from bt_probe.bt.loader import load_tree
+from bt_probe.errors import RunError
+from bt_probe.model.robot_description import RobotDescription, load_robot
+from bt_probe.model.testbed import Testbed, load_testbed
+from bt_probe.robot.backend import Backend, BackendFault
+from bt_probe.robot.facade import Robot
+from bt_probe.run.result import Alert, RunResult
+from bt_probe.walk import blackboard_schema as bb
+from bt_probe.walk.footholds import FootholdLedger
+from bt_probe.walk.gait import start_pose
+from bt_probe.walk.geometry import stability_margin
+
+BACKENDS = ("kinematic", "pybullet", "servo")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What to run: which tree, robot, testbed and backend, with which seed and limits."""
+
+    tree: str = "probe_walk"
+    robot: str = "hexapod"
+    testbed: str | Testbed = "experiment-a"
+    backend: str = "kinematic"
+    seed: int = 0
+    max_time: float = 1200.0
+    gait: str | None = None
+    stance: str | None = None
+    gui: bool = False
+    #: Shift of the start pose (m, world x and y) from the testbed's, e.g. a seeded jitter.
+    start_offset: tuple[float, float] = (0.0, 0.0)
+    #: The servo backend's serial port (e.g. /dev/ttyUSB0, or the emulator's pty) and baud.
+    port: str | None = None
+    baud: int = 1_000_000
+    #: Servo backend: survey the servos without writing anything; never walk (`dry_run`).
+    dry_run: bool = False
+    #: Servo backend: time (s) allowed beyond a bus exchange's wire time before it times out.
+    bus_margin: float = 0.010
+    #: Servo backend: the servos' bus watchdog (s): torque drops when the bus is this quiet.
+    bus_watchdog: float = 0.1
+
+
+def make_backend(
+    name: str,
+    testbed: Testbed | None,
+    seed: int,
+    gui: bool = False,
+    *,
+    port: str | None = None,
+    baud: int = 1_000_000,
+    dry_run: bool = False,
+    bus_margin: float = 0.010,
+    bus_watchdog: float = 0.1,
+) -> Backend:
+    """A backend by name (imported here: only the runner joins backends to the walk)."""
+    if name == "servo":
+        from bt_probe.backends.servo import ServoBackend
+
+        if not port:
+            raise RunError("the servo backend needs a serial port (--port, e.g. /dev/ttyUSB0)")
+        return ServoBackend(
+            port, baud=baud, dry_run=dry_run, timeout_margin=bus_margin, watchdog=bus_watchdog
+        )
+    assert testbed is not None, f"the {name} backend needs a testbed"
+    if name == "kinematic":
+        from bt_probe.backends.kinematic import KinematicBackend
+
+        return KinematicBackend(testbed, seed=seed)
+    if name == "pybullet":
+        from bt_probe.backends.pybullet_sim import PyBulletBackend
+
+        return PyBulletBackend(testbed, seed=seed, gui=gui)
+    raise RunError(f"unknown backend {name!r} (available: {', '.join(BACKENDS)})")
+
+
+def dry_run(spec: RunSpec) -> tuple[bool, str]:
+    """Survey the robot's servos without writing anything (`bt-probe run --dry-run`).
+
+    Returns whether every servo is ready, and the report (one line per servo)."""
+    if spec.backend != "servo":
+        raise RunError("--dry-run checks the servos: use it with --backend servo --port PORT")
+    desc = load_robot(spec.robot)
+    backend = make_backend("servo", None, spec.seed, port=spec.port, baud=spec.baud, dry_run=True)
+    survey = backend.survey(desc)  # type: ignore[attr-defined]
+    return survey.ok, survey.text()
+
+
+class AlertLog:
+    """Alerts raised once when a condition starts, not on every tick it lasts."""
+
+    def __init__(self) -> None:
+        self.alerts: list[Alert] = []
+        self._active: set[tuple[str, str | None]] = set()
+
+    def check(
+        self,
+        kind: str,
+        leg: str | None,
+        active: bool,
+        t: float,
+        value: float | None = None,
+        limit: float | None = None,
+    ) -> None:
+        key = (kind, leg)
+        if active and key not in self._active:
+            self.alerts.append(Alert(kind, round(t, 4), leg, _r(value), _r(limit)))
+            self._active.add(key)
+        elif not active:
+            self._active.discard(key)
+
+
+def _r(v: float | None, nd: int = 4) -> float | None:
+    return None if v is None or not math.isfinite(v) else round(float(v), nd)
+
+
+@dataclass
+class Walk:
+    """A walk ready to tick: the robot, tree, testbed and ledger, set up and seeded."""
+
+    spec: RunSpec
+    desc: RobotDescription
+    testbed: Testbed
+    backend: Backend
+    robot: Robot
+    tree: py_trees.trees.BehaviourTree
+    ledger: FootholdLedger
+    tree_file: Path
+
+
+def prepare(
+    spec: RunSpec,
+    detector: Any = None,
+    backend_factory: Callable[[Testbed], Backend] | None = None,
+) -> Walk:
+    """Load, check and set up everything a run needs; raises BtProbeError on bad input.
+
+    `backend_factory` builds the backend from the testbed instead of `spec.backend` (the test
+    kit uses it for a scripted robot)."""
+    desc = load_robot(spec.robot)
+    testbed = spec.testbed if isinstance(spec.testbed, Testbed) else load_testbed(spec.testbed)
+    # Each run starts from an empty blackboard; behaviours register their keys when the tree
+    # is built, so clear first, then load (a bad tree fails here, before anything starts).
+    bb.clear()
+    loaded = load_tree(spec.tree)
+    direction = spec.gait or desc.gait.default
+    stance = spec.stance or desc.gait.stance
+    # the one start pose every process agrees on (the servo emulator's physics spawns it too)
+    start = start_pose(desc, testbed, direction, stance, spec.start_offset)
+    body, feet = start.body, start.feet[:, :2]
+    if backend_factory is not None:
+        backend = backend_factory(testbed)
+    else:
+        backend = make_backend(
+            spec.backend,
+            testbed,
+            spec.seed,
+            spec.gui,
+            port=spec.port,
+            baud=spec.baud,
+            dry_run=spec.dry_run,
+            bus_margin=spec.bus_margin,
+            bus_watchdog=spec.bus_watchdog,
+        )
+    robot = Robot(desc, backend)
+    ledger = FootholdLedger.start(desc, feet, body.yaw, direction, stance)
+    bb.seed(
+        {
+            bb.FOOTHOLDS: ledger,
+            bb.PROBES: [],
+            bb.OUTCOME: None,
+            bb.GOAL_X: testbed.goal_x,
+            bb.GAIT_STEP: 0,
+            bb.PROBE_LEGS: tuple(desc.gait.probe_legs),
+            bb.STEPS: 0,
+        }
+    )
+    tree = py_trees.trees.BehaviourTree(loaded.root)
+    tree.setup(robot=robot, detector=detector, clock=lambda: robot.time)
+    # Set the tree up (models loaded) before the robot is brought up: on hardware the bus
+    # then runs without a gap from bring-up to the first walk cycle.
+    try:
+        robot.start(body, feet)
+    except BaseException:
+        backend.close()
+        raise
+    return Walk(spec, desc, testbed, backend, robot, tree, ledger, Path(loaded.files[0]))
+
+
+def run(
+    spec: RunSpec,
+    progress: bool | None = None,
+    detector: Any = None,
+    on_tick: Callable[[Walk], None] | None = None,
+    backend_factory: Callable[[Testbed], Backend] | None = None,
+) -> tuple[RunResult, dict]:
+    """Run one walk to its end. Returns the result and a detailed record for the run dir.
+
+    `on_tick(walk)` is called after every backend step (checks and experiments that watch
+    the walk as it goes, e.g. the force estimate against ground truth). `backend_factory`
+    builds the backend instead of `spec.backend` (as in `prepare`).
+
+    A BackendFault (a servo fault, a lost port) or, on the servo backend, a Ctrl-C ends the
+    walk with outcome "fault": the backend's `safe_stop` runs, the alert "fault" is raised
+    and the record keeps `backend_fault` (servo, leg, joint, fault, time, cycle)."""
+    wall0 = time.perf_counter()
+    walk = prepare(spec, detector, backend_factory)
+    robot, tree, ledger, testbed = walk.robot, walk.tree, walk.ledger, walk.testbed
+    alerts = AlertLog()
+    margins: list[float] = []
+    start_along = ledger.along(robot.body.xy)
+    goal = testbed.goal_x - start_along
+    bar = _progress_bar(goal, progress)
+    nodes = list(tree.root.iterate())
+    tick_statuses: list[str] = []
+    outcome = "timeout"
+    reason = ""
+    backend_fault: dict | None = None
+    limits_by_leg = ledger.limits
+    try:
+        while True:
+            tree.tick()
+            tick_statuses.append("".join(_LETTER[n.status] for n in nodes))
+            robot.apply()
+            t = robot.time
+            for i in range(robot.n):
+                bad = robot.ik_error[i] > 2e-3
+                alerts.check("workspace", robot.names[i], bad, t, robot.ik_error[i], 2e-3)
+            robot.step()
+            if on_tick is not None:
+                on_tick(walk)
+            t = robot.time
+            lim = limits_by_leg()
+            for i in range(robot.n):
+                over = bool(robot.stance[i] and robot.loads[i] > lim[i])
+                alerts.check("force_limit", robot.names[i], over, t, robot.loads[i], lim[i])
+            stance = np.flatnonzero(robot.stance)
+            if len(stance) >= 3:
+                margins.append(stability_margin(robot.body.xy, robot.feet[stance, :2]))
+            truth = walk.backend.truth()
+            if truth is not None and truth.fell:
+                alerts.check("fall", None, True, t)
+                outcome, reason = "fell", truth.fell
+                break
+            if bar is not None:
+                bar.n = round(min(max(ledger.along(robot.body.xy) - start_along, 0.0), goal), 3)
+                bar.refresh()
+            status = tree.root.status
+            if status == Status.SUCCESS:
+                outcome, reason = "crossed", "reached the goal"
+                break
+            if status == Status.FAILURE:
+                if py_trees.blackboard.Blackboard.get(bb.OUTCOME) == "stopped":
+                    outcome, reason = "stopped", _feedback(tree) or "stopped"
+                else:
+                    outcome, reason = "fault", _feedback(tree) or "the walk tree failed"
+                break
+            if t >= spec.max_time:
+                outcome, reason = "timeout", f"no end after {spec.max_time:g} s"
+                break
+    except BackendFault as fault:
+        walk.backend.safe_stop()
+        outcome, reason, backend_fault = "fault", str(fault), fault.to_dict()
+        t = robot.time if fault.time is None else fault.time
+        alerts.check("fault", fault.leg, True, t)
+    except KeyboardInterrupt:
+        walk.backend.safe_stop()
+        if walk.backend.name != "servo":
+            raise
+        # on the robot a Ctrl-C is the operator's stop: keep the record of the walk
+        outcome, reason = "fault", "interrupted (Ctrl-C)"
+        backend_fault = BackendFault(reason, time=robot.time).to_dict()
+        alerts.check("fault", None, True, robot.time)
+    finally:
+        if bar is not None:
+            bar.close()
+        tree.interrupt()
+        walk.backend.close()
+    probes: list[dict] = py_trees.blackboard.Blackboard.get(bb.PROBES)
+    truth = walk.backend.truth()
+    encountered = detected = None
+    if truth is not None:
+        events = truth.collapses
+        encountered = len(events)
+        detected = sum(1 for e in events if _detected(e, probes))
+    result = RunResult(
+        outcome=outcome,
+        distance_m=round(ledger.along(robot.body.xy) - start_along, 4),
+        steps=int(py_trees.blackboard.Blackboard.get(bb.STEPS)),
+        probes=len(probes),
+        collapses_encountered=encountered,
+        collapses_detected=detected,
+        min_stability_margin_m=_r(min(margins)) if margins else None,
+        mean_stability_margin_m=_r(float(np.mean(margins))) if margins else None,
+        alerts=alerts.alerts,
+        sim_time_s=round(robot.time, 4),
+        wall_time_s=round(time.perf_counter() - wall0, 3),
+        seed=spec.seed,
+        tree=spec.tree,
+        testbed=testbed.name,
+        backend=spec.backend,
+    )
+    record = {
+        "reason": reason,
+        "tree_file": str(walk.tree_file),
+        "robot": walk.desc.name,
+        "gait": ledger.direction,
+        "stance": ledger.stance,
+        "probes": probes,
+        "footholds": ledger.summary(),
+        "collapses": [e.__dict__ for e in truth.collapses] if truth else None,
+        "final_stability_margin_m": _r(margins[-1]) if margins else None,
+        "detectors": _detectors(nodes),
+        "backend_fault": backend_fault,
+    }
+    record["ticks"] = {
+        "period_s": getattr(walk.backend, "period", walk.desc.control_period),
+        "nodes": [n.name for n in nodes],
+        "statuses": tick_statuses,
+    }
+    return result, record
+
+
+_LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
+
+
+def _detected(event: Any, probes: list[dict]) -> bool:
+    """A true collapse counts as detected when a probe by that leg spanning it said so."""
+    return any(
+        p["leg"] == event.leg
+        and p["collapsed"]
+        and p["t_start"] - 1e-6 <= event.time
+        and event.time <= p["t_end"] + 1e-6
+        for p in probes
+    )
+
+
+def _detectors(nodes: list[Any]) -> list[dict]:
+    """Which collapse detector each probing node used, and the model behind it."""
+    out = []
+    for node in nodes:
+        if not hasattr(node, "given_detector"):
+            continue
+        d = node.detector
+        name = getattr(d, "name", type(d).__name__)
+        entry: dict[str, Any] = {"node": node.name, "detector": name}
+        card = getattr(d, "card", None) or {}
+        if "model" in card:
+            entry["model"] = card["model"]
+        if getattr(d, "model_sha256", None):
+            entry["model_sha256"] = d.model_sha256
+        datasets = card.get("datasets") or []
+        entry["datasets_sha256"] = [e["sha256"] for e in datasets if "sha256" in e]
+        cv = card.get("cv_accuracy")
+        if isinstance(cv, dict) and "mean" in cv:
+            entry["cv_accuracy"] = cv["mean"]
+        out.append(entry)
+    return out
+
+
+def _feedback(tree: py_trees.trees.BehaviourTree) -> str:
+    for node in tree.root.iterate():
+        if node.feedback_message and node.status == Status.FAILURE:
+            return node.feedback_message
+    return ""
+
+
+def _progress_bar(goal: float, progress: bool | None) -> Any:
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=round(goal, 3),
+        unit="m",
+        desc="walking",
+        leave=False,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} m [{elapsed}]",
+    )
+
+
+def summary_line(result: RunResult, record: dict, path: Path | None = None) -> str:
+    """One line a person reads first."""
+    parts = [
+        f"{result.outcome}: {result.distance_m:.2f} m in {result.steps} steps",
+        f"{result.probes} probes",
+    ]
+    if result.collapses_encountered is not None:
+        parts.append(
+            f"collapses detected {result.collapses_detected}/{result.collapses_encountered}"
+        )
+    if result.mean_stability_margin_m is not None:
+        parts.append(
+            f"margin mean {100 * result.mean_stability_margin_m:.1f} cm, "
+            f"min {100 * (result.min_stability_margin_m or 0):.1f} cm"
+        )
+    parts.append(f"{len(result.alerts)} alerts")
+    parts.append(f"sim {result.sim_time_s:.1f} s, wall {result.wall_time_s:.2f} s")
+    line = ", ".join(parts)
+    if result.outcome != "crossed" and record.get("reason"):
+        line += f" ({record['reason']})"
+    if path is not None:
+        line += f" -> {path}"
+    return line

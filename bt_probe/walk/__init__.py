@@ -1,0 +1,1 @@
+"""The paper's walking math: geometry, force model, posing, gait, footholds, motions."""

@@ -1,0 +1,257 @@
+"""Posing (Eq. 2-3): move the CoM to a goal by bounded gradient steps within safety limits.
+
+Each step is S = K * Phi/|Phi| when |Phi| > K, else Phi, with
+
+    Phi = G_goal + G_polygon + G_foottip + G_polygonF
+
+The paper gives no closed forms; the potentials here (see docs/posing.md) are:
+
+- G_goal: the negative gradient of 1/2 |goal - c|^2, i.e. goal - c (metres, like S).
+- G_polygon: for each edge of the support polygon (SP) with inward normal n and inward
+  distance d, k_p * max(0, rho_p - d) * n: a quadratic wall that starts rho_p from the edge.
+- G_polygonF: the force-feasible region is a polygon too, because predicted loads are linear
+  in the CoM: f_i(c) <= L_i is a half-plane. Its edges repel like the SP's, by
+  k_f * max(0, rho_f - d_i) along -grad f_i / |grad f_i|, d_i = (L_i - f_i) / |grad f_i|.
+- G_foottip: a radial push away from each force-limited foot tip once its predicted load
+  passes a fraction beta of its limit, growing linearly to k_t at the limit.
+
+The potentials shape the path; a guard makes the safety property hold by construction: a step
+is taken only if, for every constraint (CoM margin inside the SP, each foot's predicted load
+under its reduced limit, each workspace disc), the new point satisfies it or is no worse than
+the present one. A rejected step is halved until it passes or becomes negligible (stall).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bt_probe.walk.force_model import force_gradients, predicted_forces
+from bt_probe.walk.geometry import convex_hull
+
+#: Iterations without getting closer to the goal before posing gives up (stalled).
+_PATIENCE = 50
+#: Steps shorter than this (m) make no useful progress.
+_MIN_STEP = 1e-6
+
+
+@dataclass(frozen=True)
+class PosingLimits:
+    """What a posing path must respect: support feet, their force limits, the workspace."""
+
+    feet_xy: np.ndarray
+    limits: np.ndarray
+    weight: float
+    centres: np.ndarray
+    radii: np.ndarray
+    min_margin: float
+    limit_margin: float
+    #: Feet that still stand during this manoeuvre but will lift after it (the swing leg):
+    #: loads are checked with them standing too, since a foot's share differs either way.
+    standing_xy: np.ndarray | None = None
+    standing_limits: np.ndarray | None = None
+
+    @property
+    def effective_limits(self) -> np.ndarray:
+        return self.limits * (1.0 - self.limit_margin)
+
+    def with_standing(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Feet and effective limits of the support feet plus the still-standing ones."""
+        if self.standing_xy is None or len(self.standing_xy) == 0:
+            return None
+        assert self.standing_limits is not None
+        feet = np.vstack([self.feet_xy, self.standing_xy])
+        limits = np.concatenate([self.limits, self.standing_limits]) * (1.0 - self.limit_margin)
+        return feet, limits
+
+
+@dataclass(frozen=True)
+class PosingGains:
+    """Gains (dimensionless) and influence distances (m) of the repulsive potentials."""
+
+    polygon: float = 2.0
+    polygon_range: float = 0.03
+    force: float = 2.0
+    force_range: float = 0.03
+    foottip: float = 0.02
+    foottip_onset: float = 0.85
+
+
+@dataclass
+class PosingPath:
+    """The CoM waypoints of one posing manoeuvre, and how it ended."""
+
+    points: np.ndarray
+    reached: bool
+    reason: str
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.points[-1]
+
+
+@dataclass(frozen=True)
+class _Edges:
+    normals: np.ndarray  # inward unit normals (m x 2)
+    offsets: np.ndarray  # n . c - offset = inward distance
+
+    @classmethod
+    def of(cls, feet_xy: np.ndarray) -> _Edges:
+        hull = convex_hull(feet_xy)
+        if len(hull) < 3:
+            return cls(np.zeros((0, 2)), np.zeros(0))
+        d = np.roll(hull, -1, axis=0) - hull
+        normals = np.column_stack([-d[:, 1], d[:, 0]])
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        return cls(normals, np.einsum("ij,ij->i", normals, hull))
+
+    def distances(self, c: np.ndarray) -> np.ndarray:
+        return self.normals @ c - self.offsets
+
+    def margin(self, c: np.ndarray) -> float:
+        return float(self.distances(c).min()) if len(self.offsets) else -np.inf
+
+
+def _violations(c: np.ndarray, lim: PosingLimits, edges: _Edges) -> np.ndarray:
+    """How far each constraint is violated at c (<= 0 means satisfied), in N or m."""
+    margin_v = lim.min_margin - edges.margin(c)
+    loads = predicted_forces(c, lim.feet_xy, lim.weight)
+    with np.errstate(invalid="ignore"):
+        force_v = np.where(np.isfinite(lim.limits), loads - lim.effective_limits, -1.0)
+    disc_v = np.linalg.norm(lim.centres - c, axis=1) - lim.radii if len(lim.radii) else []
+    parts = [[margin_v], force_v, disc_v]
+    both = lim.with_standing()
+    if both is not None:
+        feet, limits = both
+        loads_all = predicted_forces(c, feet, lim.weight)
+        with np.errstate(invalid="ignore"):
+            parts.append(np.where(np.isfinite(limits), loads_all - limits, -1.0))
+    return np.concatenate(parts)
+
+
+def _loaded_sets(c: np.ndarray, lim: PosingLimits) -> tuple[bytes, bytes]:
+    """Which feet carry load at c, with and without the still-standing feet."""
+    a = predicted_forces(c, lim.feet_xy, lim.weight) > 0.0
+    both = lim.with_standing()
+    b = predicted_forces(c, both[0], lim.weight) > 0.0 if both is not None else a
+    return a.tobytes(), b.tobytes()
+
+
+def _segment_safe(
+    a: np.ndarray,
+    b: np.ndarray,
+    va: np.ndarray,
+    vb: np.ndarray,
+    lim: PosingLimits,
+    edges: _Edges,
+    depth: int = 0,
+) -> bool:
+    """Whether the whole straight segment a-b keeps every constraint satisfied or no worse.
+
+    The margin and the discs are convex, so their ends decide. Loads are linear in the CoM
+    while the same feet stay loaded; where a foot unloads part-way the load of another can
+    peak inside the segment, so such a segment is split until each piece keeps its set.
+    """
+    if _loaded_sets(a, lim) == _loaded_sets(b, lim) or depth >= 12:
+        return True
+    mid = 0.5 * (a + b)
+    vm = _violations(mid, lim, edges)
+    bound = np.maximum(va, vb)
+    if not np.all((vm <= 1e-12) | (vm <= bound + 1e-12)):
+        return False
+    return _segment_safe(a, mid, va, vm, lim, edges, depth + 1) and _segment_safe(
+        mid, b, vm, vb, lim, edges, depth + 1
+    )
+
+
+def is_safe(c: np.ndarray, lim: PosingLimits, tol: float = 1e-9) -> bool:
+    """Whether a CoM position satisfies every posing constraint."""
+    return bool(np.all(_violations(np.asarray(c, float), lim, _Edges.of(lim.feet_xy)) <= tol))
+
+
+def gradient(
+    c: np.ndarray, goal: np.ndarray, lim: PosingLimits, gains: PosingGains, edges: _Edges
+) -> np.ndarray:
+    """Phi at c: the sum of the four potentials' negative gradients."""
+    phi = goal - c
+    if len(edges.offsets):
+        push = np.maximum(0.0, gains.polygon_range + lim.min_margin - edges.distances(c))
+        phi = phi + gains.polygon * (push[:, None] * edges.normals).sum(axis=0)
+    limited = np.isfinite(lim.limits)
+    if limited.any():
+        loads = predicted_forces(c, lim.feet_xy, lim.weight)
+        grads = force_gradients(c, lim.feet_xy, lim.weight)
+        eff = lim.effective_limits
+        for i in np.flatnonzero(limited):
+            g = grads[i]
+            gn = float(np.linalg.norm(g))
+            if gn > 1e-12:
+                d = (eff[i] - loads[i]) / gn
+                phi = phi - gains.force * max(0.0, gains.force_range - d) * g / gn
+            frac = loads[i] / eff[i] if eff[i] > 0 else np.inf
+            if frac > gains.foottip_onset:
+                away = c - lim.feet_xy[i]
+                dist = float(np.linalg.norm(away))
+                if dist > 1e-9:
+                    level = min(1.0, (frac - gains.foottip_onset) / (1.0 - gains.foottip_onset))
+                    phi = phi + gains.foottip * level * away / dist
+    return phi
+
+
+def pose_path(
+    start: np.ndarray,
+    goal: np.ndarray,
+    lim: PosingLimits,
+    step: float,
+    gains: PosingGains | None = None,
+    tol: float = 1e-3,
+    max_iter: int = 4000,
+) -> PosingPath:
+    """CoM waypoints from `start` towards `goal`, each step at most `step` (the K of Eq. 2).
+
+    Stops when the goal is within `tol`, or when no safe step makes progress (the goal lies
+    beyond a constraint: the path ends as close as is safe).
+    """
+    gains = gains or PosingGains()
+    edges = _Edges.of(lim.feet_xy)
+    c = np.asarray(start, dtype=float).copy()
+    goal = np.asarray(goal, dtype=float)
+    points = [c.copy()]
+    viol = _violations(c, lim, edges)
+    k = step
+    previous = np.zeros(2)
+    best, since_best = float(np.linalg.norm(goal - c)), 0
+    for _ in range(max_iter):
+        distance = float(np.linalg.norm(goal - c))
+        if distance <= tol:
+            return PosingPath(np.array(points), True, "reached")
+        if distance < best - 1e-6:
+            best, since_best = distance, 0
+        else:
+            since_best += 1
+            if since_best > _PATIENCE:
+                return PosingPath(np.array(points), False, "stalled")
+        phi = gradient(c, goal, lim, gains, edges)
+        norm = float(np.linalg.norm(phi))
+        s = phi * (k / norm) if norm > k else phi
+        if s @ previous < 0.0:
+            # Attraction and a repulsion fighting across a wall: shrink K instead of zigzagging.
+            k *= 0.5
+            s *= 0.5
+        accepted = False
+        for _halving in range(12):
+            if np.linalg.norm(s) < _MIN_STEP:
+                break
+            cand = c + s
+            cand_viol = _violations(cand, lim, edges)
+            ok = np.all((cand_viol <= 1e-12) | (cand_viol <= viol + 1e-12))
+            if ok and _segment_safe(c, cand, viol, cand_viol, lim, edges):
+                accepted = True
+                break
+            s = s * 0.5
+        if not accepted:
+            return PosingPath(np.array(points), False, "stalled")
+        c, viol, previous = cand, cand_viol, s
+        points.append(c.copy())
+    return PosingPath(np.array(points), False, "max_iter")
