@@ -14,13 +14,18 @@ robot also falls when the CoM leaves the polygon of the feet that actually carry
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+from typing import Any, ClassVar
+
 import numpy as np
 
 from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.materials import Material
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
-from bt_probe.robot.backend import CollapseEvent, Sensing, Truth
+from bt_probe.robot.backend import BackendOption, Capability, CollapseEvent, Sensing, Truth
 from bt_probe.walk.force_model import equilibrium_loads
 from bt_probe.walk.geometry import stability_margin
 
@@ -39,6 +44,15 @@ class KinematicBackend:
 
     name = "kinematic"
     link_weights = False  # the model's torques are the feet's loads alone
+    OPTIONS: ClassVar[tuple[BackendOption, ...]] = ()
+    CAPABILITIES: ClassVar[frozenset[Capability]] = frozenset(
+        {Capability.GROUND_TRUTH, Capability.SNAPSHOT, Capability.REGION_MATERIAL}
+    )
+
+    @classmethod
+    def create(cls, testbed: Testbed, seed: int = 0) -> KinematicBackend:
+        """The ideal robot on `testbed` (the backend table builds it this way)."""
+        return cls(testbed, seed=seed)
 
     def __init__(self, testbed: Testbed, seed: int = 0) -> None:
         self.testbed = testbed
@@ -156,11 +170,34 @@ class KinematicBackend:
     def truth(self) -> Truth:
         return Truth(self.body, self.fell, list(self.events), self.loads.copy())
 
+    # -- snapshots and region materials (probe dataset generation) -------------------------
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything that changes as the ideal robot moves, copied (see `restore`)."""
+        return copy.deepcopy({k: v for k, v in vars(self).items() if k not in _FIXED})
+
+    def restore(self, snap: dict[str, Any]) -> None:
+        """Back to `snap` (copied again: a snapshot can be restored any number of times)."""
+        for k, v in copy.deepcopy(snap).items():
+            setattr(self, k, v)
+
+    def set_region_material(self, index: int, material: Material) -> None:
+        """Region `index` takes `material` (and its strength) in place; the latch is kept."""
+        region = self.testbed.regions[index]
+        new = dataclasses.replace(region, material=material, strength=material.strength)
+        regions = list(self.testbed.regions)
+        regions[index] = new
+        self.testbed = dataclasses.replace(self.testbed, regions=tuple(regions))
+
     def safe_stop(self) -> None:
         """The ideal robot simply holds its last command."""
 
     def close(self) -> None:
         """Nothing to release."""
+
+
+#: What a snapshot leaves out: set once at start and never changed by a step.
+_FIXED = frozenset({"robot", "legs", "period", "leg_k", "seed"})
 
 
 def _spring_equilibrium(

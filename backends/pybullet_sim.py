@@ -84,7 +84,7 @@ from copy import deepcopy
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -94,7 +94,7 @@ from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Region, Testbed
 from bt_probe.model.urdf import foot_name, joint_name, robot_urdf
-from bt_probe.robot.backend import CollapseEvent, Sensing, Truth
+from bt_probe.robot.backend import BackendOption, Capability, CollapseEvent, Sensing, Truth
 
 
 def _flush_c_stdio() -> None:
@@ -218,6 +218,22 @@ class PyBulletBackend:
     name = "pybullet"
     #: The sensed torques include the legs' own weights: a physical backend.
     link_weights = True
+    OPTIONS: ClassVar[tuple[BackendOption, ...]] = (
+        BackendOption("gui", bool, False, "show the simulation in PyBullet's window"),
+    )
+    CAPABILITIES: ClassVar[frozenset[Capability]] = frozenset(
+        {
+            Capability.GROUND_TRUTH,
+            Capability.SNAPSHOT,
+            Capability.REGION_MATERIAL,
+            Capability.LIMP_JOINTS,
+        }
+    )
+
+    @classmethod
+    def create(cls, testbed: Testbed, seed: int = 0, gui: bool = False) -> PyBulletBackend:
+        """A physics world of `testbed` (the backend table builds it this way)."""
+        return cls(testbed, seed=seed, gui=gui)
 
     def __init__(self, testbed: Testbed, seed: int = 0, gui: bool = False) -> None:
         self.testbed = testbed

@@ -73,6 +73,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -94,24 +95,23 @@ from bt_probe.backends.servo_checks import (
     TickClock,
     check_reading,
 )
-from bt_probe.backends.servo_joint import (
+from bt_probe.backends.servo_joint import ServoJoint, servo_joints
+from bt_probe.backends.servo_survey import MODEL_MX106, POSITION_MODE, Survey, survey
+from bt_probe.dxl import control_table as ct
+from bt_probe.dxl.units import (
     ACCELERATION_UNIT_RAD_S2,
     COUNTS_PER_RAD,
     COUNTS_PER_REV,
     VELOCITY_UNIT_RAD_S,
-    ServoJoint,
-    servo_joints,
+    WATCHDOG_UNIT_S,
 )
-from bt_probe.backends.servo_survey import MODEL_MX106, POSITION_MODE, Survey, survey
-from bt_probe.dxl import control_table as ct
 from bt_probe.errors import RunError
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
-from bt_probe.robot.backend import BackendFault, Sensing, Truth
+from bt_probe.robot.backend import BackendFault, BackendOption, Capability, Sensing
 
 log = logging.getLogger(__name__)
 
-WATCHDOG_UNIT_S = 0.020
 STATUS_RETURN_ALL = 2
 BROADCAST_ID = 0xFE
 #: The bus watchdog between the end of the bring-up and the first walk cycle (s, the
@@ -140,6 +140,46 @@ class ServoBackend:
     name = "servo"
     #: Present Current includes holding up the legs' own links.
     link_weights = True
+    OPTIONS: ClassVar[tuple[BackendOption, ...]] = (
+        BackendOption(
+            "port", str, None, "the servo bus's serial port, e.g. /dev/ttyUSB0", required=True
+        ),
+        BackendOption("baud", int, 1_000_000, "the bus baud rate (bit/s)", minimum=1),
+        BackendOption(
+            "bus_margin_ms",
+            float,
+            10.0,
+            "ms allowed beyond an exchange's wire time before it times out "
+            "(50-100 against the physics emulator on a busy machine)",
+            minimum=0.0,
+        ),
+        BackendOption(
+            "bus_watchdog_ms",
+            float,
+            100.0,
+            "the servos drop torque when the bus is quiet this long (ms, 20-2540)",
+        ),
+    )
+    CAPABILITIES: ClassVar[frozenset[Capability]] = frozenset({Capability.SURVEY})
+
+    @classmethod
+    def create(
+        cls,
+        testbed: Any = None,
+        seed: int = 0,
+        port: str = "",
+        baud: int = 1_000_000,
+        bus_margin_ms: float = 10.0,
+        bus_watchdog_ms: float = 100.0,
+    ) -> ServoBackend:
+        """The robot's servos on `port` (the backend table builds it this way). The testbed
+        and seed mean nothing to hardware."""
+        return cls(
+            port,
+            baud=baud,
+            timeout_margin=bus_margin_ms / 1000.0,
+            watchdog=bus_watchdog_ms / 1000.0,
+        )
 
     def __init__(
         self,
@@ -291,10 +331,6 @@ class ServoBackend:
                 q[j.leg_index][j.joint_index] = j.angle(r.position)
                 tau[j.leg_index][j.joint_index] = j.torque(r.current)
         return Sensing(self.time, q, tau)
-
-    def truth(self) -> Truth | None:
-        """Hardware has no ground truth."""
-        return None
 
     def safe_stop(self) -> None:
         """Hold the present pose for `hold_time`, then torque off for all; never raises."""

@@ -42,11 +42,11 @@ from typing import Any, TypeVar
 import dynamixel_sdk as dxl
 
 from bt_probe.dxl import control_table as ct
+from bt_probe.dxl.units import RETURN_DELAY_UNIT_S
 from bt_probe.errors import RunError
 
 OK = dxl.COMM_SUCCESS
 BITS_PER_BYTE = 10  # 8N1: a start bit, 8 data bits, a stop bit
-RETURN_DELAY_UNIT_S = 2e-6
 FACTORY_RETURN_DELAY_S = 250 * RETURN_DELAY_UNIT_S
 STATUS_BYTES = 11  # header 4, ID, LEN 2, INST, ERR, CRC 2 (+ data)
 SYNC_READ_BYTES = 14  # header 4, ID, LEN 2, INST, address 2, length 2, CRC 2 (+ one per ID)

@@ -11,19 +11,10 @@ The calibration of the force estimate (`torque_gain`, `torque_offset`) is the Ro
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from bt_probe.dxl.units import COUNTS_PER_RAD, CURRENT_UNIT_A
 from bt_probe.model.robot_description import JointSpec, RobotDescription
-
-COUNTS_PER_REV = 4096
-COUNTS_PER_RAD = COUNTS_PER_REV / (2.0 * math.pi)
-#: Present Current unit of the MX-106(2.0) (A).
-CURRENT_UNIT_A = 3.36e-3
-#: Present Velocity / Profile Velocity unit (rad/s): 0.229 rev/min.
-VELOCITY_UNIT_RAD_S = 0.229 * 2.0 * math.pi / 60.0
-#: Profile Acceleration unit (rad/s²): 214.577 rev/min².
-ACCELERATION_UNIT_RAD_S2 = 214.577 * 2.0 * math.pi / 3600.0
 
 
 @dataclass(frozen=True)

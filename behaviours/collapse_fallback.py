@@ -8,7 +8,6 @@ from __future__ import annotations
 from py_trees.common import Status
 
 from bt_probe.bt.ports import Port
-from bt_probe.walk.geometry import stability_margin
 
 from .base import Task, WalkBehaviour
 
@@ -24,8 +23,6 @@ class CollapseFallback(WalkBehaviour):
     PORTS = (Port("leg", "input", str, description="the leg whose probe collapsed"),)
 
     def run(self) -> Task:
-        r = self._r()
-        leg = self.port("leg")
-        yield from self.return_foot(r.index(leg), leg)
-        stable = stability_margin(r.body.xy, r.feet[self.support(), :2]) > 0.0
-        return Status.SUCCESS if stable else Status.FAILURE
+        w, leg = self.walker, self.port("leg")
+        yield from w.return_foot(w.robot.index(leg), leg)
+        return Status.SUCCESS if w.margin() > 0.0 else Status.FAILURE

@@ -5,12 +5,10 @@ XML: `<NonProbeStep leg="{swing_leg}"/>`
 
 from __future__ import annotations
 
-import numpy as np
 from py_trees.common import Status
 
 from bt_probe.bt.ports import Port
 from bt_probe.walk import blackboard_schema as bb
-from bt_probe.walk.geometry import stability_margin
 
 from .base import Task, WalkBehaviour
 
@@ -29,12 +27,12 @@ class NonProbeStep(WalkBehaviour):
     WRITES = (bb.FOOTHOLDS, bb.STEPS)
 
     def run(self) -> Task:
-        r = self._r()
-        leg = self.port("leg")
-        i = r.index(leg)
-        ledger = self.ledger
+        from .manoeuvres import on_ground
+
+        w, leg = self.walker, self.port("leg")
+        i, ledger = w.robot.index(leg), self.ledger
         if ledger.is_leader(leg):
-            target_xy = ledger.primary_target(leg, r.feet_xy())
+            target_xy = ledger.primary_target(leg, w.robot.feet_xy())
             foothold = None
         else:
             found = ledger.follower_target(leg)
@@ -42,19 +40,9 @@ class NonProbeStep(WalkBehaviour):
                 self.feedback_message = f"{leg}: no foothold ahead to follow onto"
                 return Status.FAILURE
             target_xy, foothold = found
-        target = np.array([target_xy[0], target_xy[1], 0.0])
-        legs = self.support(exclude=[i])
-        feet = r.feet.copy()
-        feet[i] = target
-        centres, radii = self.workspace(feet)
-        lim = self._limits(legs, centres, radii)
-        yield from self.pose_to(self.centroid_goal(legs, centres, radii), lim)
-        if stability_margin(r.body.xy, r.feet[legs, :2]) <= 0.0:
+        if (yield from w.step_to(i, on_ground(target_xy))) != Status.SUCCESS:
             self.feedback_message = f"{leg}: the other legs cannot hold the robot"
             return Status.FAILURE
-        yield from self.swing(i, target)
-        r.stance[i] = True
-        r.plan_foot(i, target)
         if foothold is None:
             foothold = ledger.record_untested(leg, target_xy).id
         ledger.move(leg, foothold, target_xy)

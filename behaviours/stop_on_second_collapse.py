@@ -24,9 +24,8 @@ class StopOnSecondCollapse(WalkBehaviour):
     WRITES = (bb.OUTCOME,)
 
     def run(self) -> Task:
-        r = self._r()
-        leg = self.port("leg")
-        yield from self.return_foot(r.index(leg), leg)
+        w, leg = self.walker, self.port("leg")
+        yield from w.return_foot(w.robot.index(leg), leg)
         self.blackboard.set(bb.OUTCOME, "stopped", overwrite=True)
         self.feedback_message = f"{leg}: primary and alternative footholds collapsed; stopped"
         return Status.FAILURE

@@ -5,13 +5,14 @@ Benches run as scripts (`python bench/NAME.py`), so this module is imported by i
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bt_probe.files import atomic
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -34,9 +35,4 @@ def machine(load_before: tuple[float, ...] | None = None, **versions: str) -> di
 
 def write_result(name: str, result: dict[str, Any]) -> Path:
     """`bench/results/NAME.json`, written whole or not at all."""
-    out = RESULTS / f"{name}.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    tmp.replace(out)
-    return out
+    return atomic.write_json(RESULTS / f"{name}.json", result)

@@ -59,7 +59,7 @@ MARGIN_S = 0.05
 
 
 def start_emulator(baud: int) -> tuple[subprocess.Popen, str]:
-    cmd = [sys.executable, "-m", "bt_probe.dxl.emulator", "--robot", "hexapod"]
+    cmd = [sys.executable, "-m", "bt_probe", "emulate", "--robot", "hexapod"]
     cmd += ["--wire-timing", "--baud", str(baud)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     path = proc.stdout.readline().strip()

@@ -3,7 +3,7 @@
 Run from the repository root: `python bench/bench_svm.py` -> bench/results/svm.json.
 
 Profiles are real ones: a few probes of each paper surface generated on the kinematic robot
-and on PyBullet (`bt_probe.run.probe_generation`: `KinematicProber`, `PyBulletProber`). Each is
+and on PyBullet (`bt_probe.run.probe_generation.Prober`). Each is
 decided many times by the shipped SVM (`SVMDetector.decide`: the four features from the
 profile, then the pipeline's `predict_proba` on one row: scaling, the SVC's decision value,
 the sigmoid) and by `ThresholdDetector.decide` in the same process; the ratio is the SVM's
@@ -21,27 +21,16 @@ import numpy as np
 from bench_common import write_result
 
 from bt_probe.collapse.dataset import sample_plan
-from bt_probe.collapse.profile import ProbeProfile, ThresholdDetector
-from bt_probe.collapse.svm import load, versions
-from bt_probe.run.probe_generation import KinematicProber, PyBulletProber
+from bt_probe.collapse.profile import ProbeProfile
+from bt_probe.collapse.svm import load
+from bt_probe.collapse.threshold import ThresholdDetector
+from bt_probe.collapse.training import versions
+from bt_probe.run.probe_generation import Prober
 
 
-def profiles(prober: KinematicProber | PyBulletProber, n: int = 14) -> list[ProbeProfile]:
+def profiles(prober: Prober, n: int = 14) -> list[ProbeProfile]:
     """The force/displacement profiles of `n` seeded probes (every paper surface twice)."""
-    out = []
-    for p in sample_plan(n, seed=11):
-        kept: list[ProbeProfile] = []
-        orig = prober.step.push
-
-        def push(i, point, f, profile, _orig=orig, _kept=kept):
-            _kept.append(profile)
-            return (yield from _orig(i, point, f, profile))
-
-        prober.step.push = push
-        prober.probe(p)
-        prober.step.push = orig
-        out.extend(kept)
-    return out
+    return [prober.push(p)[0] for p in sample_plan(n, seed=11)]
 
 
 def per_call_us(fn, items: list, repeats: int) -> list[float]:
@@ -55,8 +44,8 @@ def per_call_us(fn, items: list, repeats: int) -> list[float]:
 
 
 def main() -> dict:
-    kin = profiles(KinematicProber())
-    with PyBulletProber() as pb:
+    kin = profiles(Prober("kinematic"))
+    with Prober("pybullet") as pb:
         pyb = profiles(pb)
     profs = kin + pyb
     svm = load()

@@ -32,7 +32,7 @@ def start_emulator(*args: str, timeout: float = 60.0) -> tuple[subprocess.Popen,
     `timeout`: how long it may take to print the path (physics mode builds a simulation
     first).
     """
-    cmd = [sys.executable, "-m", "bt_probe.dxl.emulator", "--robot", "hexapod", *args]
+    cmd = [sys.executable, "-m", "bt_probe", "emulate", "--robot", "hexapod", *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     ready, _, _ = select.select([proc.stdout], [], [], timeout)
     if not ready:

@@ -266,16 +266,16 @@ def test_probe_step_primary_on_flat(ready_to_probe):
     probes = blackboard("probes")
     assert len(probes) == 1
     rec = probes[0]
-    assert rec["leg"] == "FR" and rec["foothold"] == "primary"
-    assert rec["collapsed"] is False
-    assert (rec["x"], rec["y"]) == pytest.approx(tuple(target), abs=1e-4)
-    fmax, d_at_max, d_end, f_end = rec["features"]
+    assert rec.leg == "FR" and rec.foothold == "primary"
+    assert rec.collapsed is False
+    assert (rec.x, rec.y) == pytest.approx(tuple(target), abs=1e-4)
+    fmax, d_at_max, d_end, f_end = rec.features
     assert fmax > 20.0
     assert fmax >= f_end > 0.5 * fmax
     assert 0.0 < d_at_max <= d_end + 1e-9
     # the largest load the probing foot carried, seen from outside, is the feature
     assert fmax == pytest.approx(max(s.load for s in log if not s.stance), abs=1e-4)
-    assert rec["t_start"] < rec["t_end"] <= robot.time + 1e-9
+    assert rec.t_start < rec.t_end <= robot.time + 1e-9
 
     # the ledger: one new tested foothold, limit = the probe's max force, FR on it
     assert len(ledger.footholds) == n + 1
@@ -290,7 +290,7 @@ def test_probe_step_primary_on_flat(ready_to_probe):
     assert np.allclose(robot.feet[i], [*target, 0.0], atol=1e-4)
     assert robot.stance[i]
     assert blackboard("steps") == steps0 + 1
-    assert rec["com_to_probe_m"] == pytest.approx(np.linalg.norm(robot.body.xy - target), abs=1e-4)
+    assert rec.com_to_probe_m == pytest.approx(np.linalg.norm(robot.body.xy - target), abs=1e-4)
 
     # order: the body moves to the favourable point first, with the foot still on its spot;
     # from lift-off to the end the body stays there
@@ -342,7 +342,7 @@ def test_probe_step_detects_a_collapse(ready_to_probe, testbed):
     assert_running_then(t, Status.FAILURE)
     assert_margin_positive_every_tick(t)
     rec = blackboard("probes")[-1]
-    assert rec["collapsed"] is True and rec["foothold"] == "primary"
+    assert rec.collapsed is True and rec.foothold == "primary"
     fh = ledger.footholds[-1]
     assert fh.state == "collapsed" and fh.probed_by == "FR"
     assert np.allclose(fh.xy, target)
@@ -359,7 +359,7 @@ def test_probe_step_detects_a_collapse(ready_to_probe, testbed):
     assert len(truth.collapses) == 1
     event = truth.collapses[0]
     assert event.leg == "FR" and event.probing is True
-    assert rec["t_start"] - 1e-6 <= event.time <= rec["t_end"] + 1e-6
+    assert rec.t_start - 1e-6 <= event.time <= rec.t_end + 1e-6
     margin = stability_margin_now(robot)
     assert margin is not None and margin > 0.0
     assert robot.stance.sum() == robot.n - 1
@@ -400,8 +400,8 @@ def test_probe_step_alternative_after_fallback(ready_to_probe):
     assert_running_then(t, Status.SUCCESS)
     assert_margin_positive_every_tick(t)
     rec = blackboard("probes")[-1]
-    assert rec["foothold"] == "alternative" and rec["collapsed"] is False
-    assert (rec["x"], rec["y"]) == pytest.approx(tuple(expected), abs=1e-4)
+    assert rec.foothold == "alternative" and rec.collapsed is False
+    assert (rec.x, rec.y) == pytest.approx(tuple(expected), abs=1e-4)
     assert np.allclose(robot.feet[robot.index("FR")], [*expected, 0.0], atol=1e-4)
     assert ledger.footholds[ledger.on["FR"]].state == "tested"
     assert len(robot.backend.truth().collapses) == 1
@@ -411,7 +411,7 @@ def test_stop_on_second_collapse(ready_to_probe):
     (robot, _, _), _, spot = collapsed_and_returned(ready_to_probe, "double-collapse")
     t, _ = probe(robot, foothold="alternative")
     assert t.status == Status.FAILURE
-    assert blackboard("probes")[-1]["collapsed"] is True
+    assert blackboard("probes")[-1].collapsed is True
     truth = robot.backend.truth()
     assert [e.probing for e in truth.collapses] == [True, True]
     assert truth.fell is None
@@ -564,7 +564,7 @@ class _FarProbe(ProbeStep):
     """ProbeStep aimed at a point 0.8 m ahead of FR: beyond any posing's reach."""
 
     def target(self, leg: str) -> np.ndarray:
-        r = self._r()
+        r = self.walker.robot
         return r.feet[r.index(leg), :2] + np.array([0.8, 0.0])
 
 
@@ -577,8 +577,8 @@ def test_probe_step_refuses_a_probe_point_out_of_reach(kinematic_robot, ticker):
     assert statuses[-1] == Status.FAILURE
     assert "out of reach" in t.root.feedback_message
     rec = blackboard("probes")[-1]
-    assert rec["outcome"] == "unreachable" and rec["collapsed"] is False
-    assert rec["features"] == []
+    assert rec.outcome == "unreachable" and rec.collapsed is False
+    assert rec.features == []
     # it never lifted the foot: no push with a stretched leg, no workspace violation
     assert robot.stance[i] and np.allclose(robot.feet[i], spot)
     assert robot.workspace_violations() == []
@@ -588,7 +588,7 @@ class _InwardProbe(ProbeStep):
     """Probe a point ahead of the foot and in towards the body."""
 
     def target(self, leg: str) -> np.ndarray:
-        r = self._r()
+        r = self.walker.robot
         return r.feet[r.index(leg), :2] + np.array([0.25, 0.25])
 
 
@@ -639,9 +639,9 @@ def test_probe_step_calls_a_push_that_levels_off_short_untested():
     t, _ = probe(robot)
     assert t.status == Status.FAILURE
     rec = blackboard("probes")[-1]
-    assert rec["outcome"] == "untested" and rec["collapsed"] is False
-    assert rec["features"][0] <= 6.0 + 1e-9
-    assert rec["features"][0] < robot.desc.motion.probe_min_fraction * rec["target_force_n"]
+    assert rec.outcome == "untested" and rec.collapsed is False
+    assert rec.features[0] <= 6.0 + 1e-9
+    assert rec.features[0] < robot.desc.motion.probe_min_fraction * rec.target_force_n
     assert "levelled off" in t.root.feedback_message
     assert len(ledger.footholds) == n + 1 and ledger.footholds[-1].state == "collapsed"
     assert not robot.stance[i]  # lifted clear, for the fallback to put back

@@ -28,7 +28,7 @@ BROKEN_TESTBEDS = {
 def bt_probe(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     """Run the CLI as a user would, in its own process."""
     return subprocess.run(
-        [sys.executable, "-m", "bt_probe.cli.main", *args],
+        [sys.executable, "-m", "bt_probe", *args],
         capture_output=True,
         text=True,
         cwd=cwd,
@@ -100,7 +100,7 @@ def test_run_writes_result_and_summary_line(tmp_path: Path) -> None:
     proc = bt_probe(
         "run", "--testbed", "double-collapse", "--out", str(out), "--seed", "3", cwd=tmp_path
     )
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # exit status 1: stopped, safely
     assert proc.stdout.startswith("stopped:"), proc.stdout
     assert str(out / "result.json") in proc.stdout
     result = json.loads((out / "result.json").read_text())

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import skops.io as sio
 
+from bt_probe.collapse import evaluation, training
 from bt_probe.collapse import svm as cs
 from bt_probe.collapse.dataset import (
     COLUMNS,
@@ -18,7 +19,8 @@ from bt_probe.collapse.dataset import (
     read_dataset,
     sample_plan,
 )
-from bt_probe.collapse.profile import FEATURE_NAMES, ProbeProfile
+from bt_probe.collapse.features import FEATURE_NAMES
+from bt_probe.collapse.profile import ProbeProfile
 
 DATA = Path(__file__).resolve().parents[1] / "bt_probe" / "data" / "probes" / "probes.csv"
 PB_DATA = DATA.with_name("probes_pybullet.csv")
@@ -31,7 +33,7 @@ def data():
 
 @pytest.fixture(scope="module")
 def trained(data):
-    return cs.train(data, seed=0)
+    return training.train(data, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +73,8 @@ def test_shipped_model_matches_the_shipped_dataset(data, shipped):
 
 def test_leave_one_material_out_table(data, shipped):
     p = shipped.card["params"]
-    rows = cs.leave_one_material_out(data, p["C"], p["gamma"])
-    print("\n" + cs.lomo_markdown(rows))
+    rows = evaluation.leave_one_material_out(data, p["C"], p["gamma"])
+    print("\n" + evaluation.lomo_markdown(rows))
     assert {r["material"] for r in rows} == set(data.materials.tolist())
     for r in rows:
         assert 0.0 <= r["accuracy"] <= 1.0
@@ -243,16 +245,16 @@ def test_the_pipeline_uses_nothing_deprecated():
     with warnings.catch_warnings():
         warnings.simplefilter("error", FutureWarning)
         warnings.simplefilter("error", DeprecationWarning)
-        det = cs.SVMDetector(cs._pipeline(10.0, "scale").fit(X, y))
+        det = cs.SVMDetector(training.pipeline(10.0, "scale").fit(X, y))
         assert det.probability(X[:3]).shape == (3,)
     assert det.svc.C == 10.0
 
 
 @pytest.fixture(scope="module")
 def pb_prober():
-    from bt_probe.run.probe_generation import PyBulletProber
+    from bt_probe.run.probe_generation import Prober
 
-    with PyBulletProber() as prober:
+    with Prober("pybullet") as prober:
         yield prober
 
 
@@ -277,7 +279,7 @@ def test_fast_pybullet_prober_repeats_exactly(pb_prober):
     from bt_probe.model.materials import load_materials
 
     with pytest.raises(ValueError, match="cannot change kind"):
-        pb_prober.world(True).backend.set_region_material(0, load_materials()["wood"])
+        pb_prober.world("styrofoam").backend.set_region_material(0, load_materials()["wood"])
 
 
 def test_fast_pybullet_probe_agrees_with_the_full_probestep(pb_prober):

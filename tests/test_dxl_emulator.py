@@ -450,7 +450,7 @@ def test_fault_silent_from_a_time(faulty):
 
 def test_cli_rejects_a_bad_fault_spec():
     proc = subprocess.run(
-        [sys.executable, "-m", "bt_probe.dxl.emulator", "--fault", "id=3:melt"],
+        [sys.executable, "-m", "bt_probe", "emulate", "--fault", "id=3:melt"],
         capture_output=True,
         text=True,
         timeout=20,

@@ -26,7 +26,9 @@ from dxl_helpers import Client, signed, start_emulator, stop_emulator  # noqa: E
 
 from bt_probe.backends.pybullet_sim import PHYSICS_HZ  # noqa: E402
 from bt_probe.dxl import protocol as p  # noqa: E402
-from bt_probe.dxl.emulator import CURRENT_UNIT_MA, JointGoal, ServoBus  # noqa: E402
+from bt_probe.dxl.emulator import ServoBus  # noqa: E402
+from bt_probe.dxl.joints import JointGoal  # noqa: E402
+from bt_probe.dxl.units import COUNTS_PER_RAD, CURRENT_UNIT_MA  # noqa: E402
 from bt_probe.model.kinematics import LegKinematics  # noqa: E402
 from bt_probe.model.robot_description import load_robot  # noqa: E402
 from bt_probe.model.testbed import load_testbed  # noqa: E402
@@ -39,7 +41,6 @@ JOINT = {j.servo_id: j for leg in DESC.legs for j in leg.joints}
 OK = dxl.COMM_SUCCESS
 #: The backend's control period: the robot's, rounded to whole 240 Hz physics steps.
 PERIOD = max(1, round(DESC.control_period * PHYSICS_HZ)) / PHYSICS_HZ
-COUNTS_PER_RAD = 4096 / (2 * math.pi)
 
 
 # ------------------------------------------------------------------ the hook, in process
@@ -328,7 +329,7 @@ def test_exit_on_close_writes_truth(tmp_path: Path):
 )
 def test_physics_options_are_checked(args: list[str], message: str):
     proc = subprocess.run(
-        [sys.executable, "-m", "bt_probe.dxl.emulator", *args],
+        [sys.executable, "-m", "bt_probe", "emulate", *args],
         capture_output=True,
         text=True,
         timeout=30,

@@ -19,14 +19,41 @@ import numpy as np
 import pytest
 
 from bt_probe.cli.main import main
+from bt_probe.errors import RunError
 from bt_probe.model.robot_description import load_robot
 from bt_probe.model.testbed import load_testbed
 from bt_probe.model.urdf import FOOT_RADIUS
-from bt_probe.run import experiments as ex
+from bt_probe.robot.backend import Capability
+from bt_probe.run.experiments import a as exp_a
+from bt_probe.run.experiments import b as exp_b
+from bt_probe.run.experiments import c as exp_c
+from bt_probe.run.experiments import common, run_experiment
 from bt_probe.walk.footholds import FootholdLedger
 from bt_probe.walk.gait import initial_stance
+from bt_probe.walk.records import ProbeRecord
 
-SHORT = ex.Settings(backend="kinematic", runs=1, max_time=3.0)
+SHORT = common.Settings(backend="kinematic", runs=1, max_time=3.0)
+
+
+def _probe(**fields: object) -> dict:
+    """A probe record's JSON form, with `fields` over a sound probe's defaults."""
+    base = ProbeRecord(
+        leg="FR",
+        foothold="primary",
+        x=0.0,
+        y=0.0,
+        t_start=0.0,
+        t_end=1.0,
+        target_force_n=30.0,
+        features=[30.0, 0.001, 0.001, 30.0],
+        collapsed=False,
+        outcome="held",
+        probability=0.01,
+        detector="svm",
+        com_to_probe_m=0.45,
+        farthest_support_m=0.6,
+    ).to_json()
+    return {**base, **fields}
 
 
 def _read(out: Path) -> tuple[dict, str]:
@@ -40,20 +67,20 @@ def _read(out: Path) -> tuple[dict, str]:
 
 
 def test_experiment_a_summary(tmp_path: Path) -> None:
-    s = ex.Settings(backend="kinematic", runs=2, max_time=4.0, seed=3)
-    summary = ex.run_experiment("A", s, tmp_path, jitter=0.02)
+    s = common.Settings(backend="kinematic", runs=2, max_time=4.0, seed=3)
+    summary = run_experiment("A", s, tmp_path, jitter=0.02)
     on_disk, md = _read(tmp_path)
     assert on_disk == json.loads(json.dumps(summary))
     assert (summary["experiment"], summary["runs"], summary["jitter_m"]) == ("A", 2, 0.02)
     assert summary["crossed"] == 0  # cut short: both time out
     assert [r["outcome"] for r in summary["per_run"]] == ["timeout", "timeout"]
-    assert summary["paper"] == ex.PAPER["A"]
+    assert summary["paper"] == common.PAPER["A"]
     # the jitter is seeded, bounded and different per run
     labels = [r["label"] for r in summary["per_run"]]
     offsets = [tuple(float(v) for v in label.split("start ")[1].split()) for label in labels]
     assert offsets[0] != offsets[1]
     assert all(abs(v) <= 0.02 for off in offsets for v in off)
-    again = ex.run_experiment("A", s, tmp_path / "again", jitter=0.02)
+    again = run_experiment("A", s, tmp_path / "again", jitter=0.02)
     assert [r["label"] for r in again["per_run"]] == labels
     # each run kept, with its record
     runs = sorted((tmp_path / "runs").iterdir())
@@ -77,10 +104,11 @@ def test_experiment_a_summary(tmp_path: Path) -> None:
 
 
 def test_load_errors_per_leg_medians() -> None:
-    errors = ex.LoadErrors(["A", "B"], weight=100.0)
+    errors = exp_a.LoadErrors(["A", "B"], weight=100.0)
     truth = SimpleNamespace(foot_loads=None)
     robot = SimpleNamespace(time=0.0, loads=np.zeros(2), stance=np.ones(2, dtype=bool))
-    walk = SimpleNamespace(robot=robot, backend=SimpleNamespace(truth=lambda: truth))
+    backend = SimpleNamespace(truth=lambda: truth, CAPABILITIES=(Capability.GROUND_TRUTH,))
+    walk = SimpleNamespace(robot=robot, backend=backend)
     for k, (est, true, stance) in enumerate(
         [
             ((50.0, 10.0), (49.0, 10.0), (True, False)),  # B swings: not a stance tick
@@ -93,7 +121,7 @@ def test_load_errors_per_leg_medians() -> None:
         robot.stance = np.array(stance)
         truth.foot_loads = np.array(true)
         errors(walk)
-    out = errors.summary([{"leg": "A", "t_start": 0.25, "t_end": 0.35}])
+    out = errors.summary([ProbeRecord.from_json(_probe(leg="A", t_start=0.25, t_end=0.35))])
     a, b = out["per_leg"]["A"], out["per_leg"]["B"]
     assert (a["stance_ticks"], b["stance_ticks"]) == (3, 3)
     assert a["median_abs_error_n"] == pytest.approx(1.0)
@@ -102,7 +130,7 @@ def test_load_errors_per_leg_medians() -> None:
     assert a["probing"] == {"ticks": 1, "median_abs_error_n": 10.0}
     assert b["probing"]["ticks"] == 0
     assert out["ticks"] == 4 and out["within_bound"] is True
-    no_truth = ex.LoadErrors(["A"], 100.0)
+    no_truth = exp_a.LoadErrors(["A"], 100.0)
     truth.foot_loads = None
     no_truth(walk)
     assert no_truth.summary() == {
@@ -118,13 +146,13 @@ def test_load_errors_per_leg_medians() -> None:
 
 def test_b_regions_are_the_papers() -> None:
     s, d, t = 0.30, 0.05, 0.07
-    assert ex.region_bounds() == {
+    assert exp_b.region_bounds() == {
         "I": pytest.approx((s - d, s)),
         "II": pytest.approx((s - (d + t), s - d)),
         "III": pytest.approx((0.0, s - (d + t))),
     }
-    ks, whole = ex.b_positions(5), ex.b_positions(5, margin=0.0)
-    for name, (lo, hi) in ex.region_bounds().items():
+    ks, whole = exp_b.b_positions(5), exp_b.b_positions(5, margin=0.0)
+    for name, (lo, hi) in exp_b.region_bounds().items():
         assert len(ks[name]) == 5
         # a foot radius clear of both ends: the probe foot never straddles a boundary
         assert all(lo + FOOT_RADIUS < k < hi - FOOT_RADIUS for k in ks[name])
@@ -137,9 +165,9 @@ def test_b_region_sits_k_ahead_of_the_probing_foot_where_fig7_says() -> None:
     """Region I: the first probe lands on the region; II: it misses, but the followers'
     footholds (the FTL offset behind the probe point) can reach it; III: all of them miss."""
     desc = load_robot("hexapod")
-    for region, ks in ex.b_positions(5).items():
+    for region, ks in exp_b.b_positions(5).items():
         for k in ks:
-            tb, doc = ex.b_testbed(k, "hexapod")
+            tb, doc = exp_b.b_testbed(k, "hexapod")
             body = np.array([tb.start_x, tb.start_y])
             feet = initial_stance(desc, body, 0.0, desc.gait.default, desc.gait.stance)
             fr = desc.leg_index("FR")
@@ -162,18 +190,18 @@ def test_b_region_sits_k_ahead_of_the_probing_foot_where_fig7_says() -> None:
 
 
 def test_experiment_b_summary_and_testbeds(tmp_path: Path) -> None:
-    summary = ex.run_experiment("B", SHORT, tmp_path)
+    summary = run_experiment("B", SHORT, tmp_path)
     on_disk, md = _read(tmp_path)
     assert on_disk == json.loads(json.dumps(summary))
     assert set(summary["regions"]) == {"I", "II", "III"}
     assert all(d["runs"] == 1 for d in summary["regions"].values())
     rows = summary["per_run"]
-    assert [r["k_m"] for r in rows] == [ex.b_positions(1)[n][0] for n in ("I", "II", "III")]
+    assert [r["k_m"] for r in rows] == [exp_b.b_positions(1)[n][0] for n in ("I", "II", "III")]
     for row in rows:
         assert row["why"].startswith("nothing broke the region")  # cut short before it
         path = tmp_path / "testbeds" / f"{row['testbed']}.toml"
         written = load_testbed(path)
-        generated, _ = ex.b_testbed(row["k_m"], "hexapod")
+        generated, _ = exp_b.b_testbed(row["k_m"], "hexapod")
         assert written.regions[0].x == pytest.approx(generated.regions[0].x)
         assert written.goal_x == pytest.approx(generated.goal_x)
     assert "| I | 25–30 | 0/1 | 5/5 | 0/1 | 0 |" in md
@@ -190,39 +218,39 @@ def _result(outcome: str, encountered: int | None, detected: int | None) -> Simp
 def test_b_success_is_the_papers() -> None:
     """Every leg passed the region without falling through it: crossed, every collapse met
     found by a probe. A follower that broke through counts even when the robot crossed."""
-    assert ex.b_success(_result("crossed", 0, 0))
-    assert ex.b_success(_result("crossed", 1, 1))  # the probe found it
-    assert not ex.b_success(_result("crossed", 1, 0))  # a follower broke through, 5 legs held
-    assert ex.b_fell_through(_result("crossed", 1, 0))
-    assert not ex.b_success(_result("fell", 1, 0))
-    assert not ex.b_success(_result("fault", 1, 1))
-    assert ex.b_success(_result("crossed", None, None))  # no ground truth: the outcome alone
+    assert exp_b.b_success(_result("crossed", 0, 0))
+    assert exp_b.b_success(_result("crossed", 1, 1))  # the probe found it
+    assert not exp_b.b_success(_result("crossed", 1, 0))  # a follower broke through, 5 legs held
+    assert exp_b.b_fell_through(_result("crossed", 1, 0))
+    assert not exp_b.b_success(_result("fell", 1, 0))
+    assert not exp_b.b_success(_result("fault", 1, 1))
+    assert exp_b.b_success(_result("crossed", None, None))  # no ground truth: the outcome alone
 
 
 def test_b_explain_tells_a_probe_from_a_follower_step() -> None:
-    tb, _ = ex.b_testbed(0.2, "hexapod")
+    tb, _ = exp_b.b_testbed(0.2, "hexapod")
     r = tb.regions[0]
     near = r.x - r.size_x / 2
-    probe = {"leg": "FR", "x": near + 0.08, "y": r.y, "t_start": 10.0, "t_end": 12.0}
+    probe = _probe(leg="FR", x=near + 0.08, y=r.y, t_start=10.0, t_end=12.0)
     follower = {
         "probes": [{**probe, "collapsed": False}],
         "collapses": [{"time": 30.0, "leg": "BR", "load": 10.4, "probing": False}],
     }
-    why = ex.b_explain(follower, tb, {"FL", "FR"})
+    why = exp_b.b_explain(follower, tb, {"FL", "FR"})
     assert why.startswith("BR broke it stepping onto it: a follower foot")
     assert "FR probe at +8.0 cm" in why
     probed = {
         "probes": [{**probe, "x": near + 0.02, "collapsed": True}],
         "collapses": [{"time": 11.0, "leg": "FR", "load": 10.2, "probing": True}],
     }
-    assert ex.b_explain(probed, tb, {"FL", "FR"}).startswith("FR broke it under its probe")
-    assert "(collapsed)" in ex.b_explain(probed, tb, {"FL", "FR"})
-    assert ex.b_explain({"probes": [], "collapses": []}, tb, {"FR"}).startswith("nothing broke")
+    assert exp_b.b_explain(probed, tb, {"FL", "FR"}).startswith("FR broke it under its probe")
+    assert "(collapsed)" in exp_b.b_explain(probed, tb, {"FL", "FR"})
+    assert exp_b.b_explain({"probes": [], "collapses": []}, tb, {"FR"}).startswith("nothing broke")
 
 
 def test_testbed_toml_round_trip() -> None:
-    _, doc = ex.b_testbed(0.21, "hexapod")
-    back = tomllib.loads(ex.to_toml(doc))
+    _, doc = exp_b.b_testbed(0.21, "hexapod")
+    back = tomllib.loads(common.to_toml(doc))
     assert back["region"] == doc["region"]
     assert {k: v for k, v in back.items() if k != "region"} == {
         k: v for k, v in doc.items() if k != "region"
@@ -242,15 +270,15 @@ def _table(forces: dict[str, tuple[float | None, float | None]]) -> dict:
             "left": side(forces[f"{g} {s}"][0]),
             "right": side(forces[f"{g} {s}"][1]),
         }
-        for g, s in ex.COMBOS
+        for g, s in exp_c.COMBOS
     }
 
 
-PAPER_FORCES = {k: v["force"] for k, v in ex.PAPER["C"].items()}
+PAPER_FORCES = {k: v["force"] for k, v in common.PAPER["C"].items()}
 
 
 def test_c_checks_on_the_papers_table() -> None:
-    assert all(ex.c_checks(_table(PAPER_FORCES)).values())
+    assert all(exp_c.c_checks(_table(PAPER_FORCES)).values())
 
 
 HIGHEST = "forward asymmetric has the highest mean probe force"
@@ -270,28 +298,29 @@ ASYM = "forward above backward (asymmetric)"
     ],
 )
 def test_c_checks_each_claim(change: dict, failing: set[str]) -> None:
-    checks = ex.c_checks(_table({**PAPER_FORCES, **change}))
+    checks = exp_c.c_checks(_table({**PAPER_FORCES, **change}))
     assert set(checks) == {HIGHEST, EVEN, SYM, ASYM}
     assert {name for name, ok in checks.items() if not ok} == failing
 
 
 def test_c_checks_fail_without_figures() -> None:
-    checks = ex.c_checks(_table({k: (None, None) for k in PAPER_FORCES}))
+    checks = exp_c.c_checks(_table({k: (None, None) for k in PAPER_FORCES}))
     assert not any(checks.values())
-    one_side = ex.c_checks(_table({**PAPER_FORCES, "forward asymmetric": (60.0, None)}))
+    one_side = exp_c.c_checks(_table({**PAPER_FORCES, "forward asymmetric": (60.0, None)}))
     assert not one_side["forward asymmetric left/right within 10%"]
 
 
 def test_c_table_means_per_side() -> None:
     def probe(leg: str, force: float, dist: float, collapsed: bool = False) -> dict:
-        return {
-            "leg": leg,
-            "features": [force, 0.0, 0.0, 0.0],
-            "target_force_n": force + 1.0,
-            "com_to_probe_m": dist,
-            "farthest_support_m": 1.0,
-            "collapsed": collapsed,
-        }
+        return _probe(
+            leg=leg,
+            features=[force, 0.0, 0.0, 0.0],
+            target_force_n=force + 1.0,
+            com_to_probe_m=dist,
+            farthest_support_m=1.0,
+            collapsed=collapsed,
+            outcome="collapsed" if collapsed else "held",
+        )
 
     results = [
         (
@@ -313,7 +342,7 @@ def test_c_table_means_per_side() -> None:
         ),
         ("forward symmetric run 0", "timeout", {"probes": [probe("FR", 30, 0.3)]}),
     ]
-    table = ex.c_table(results, "FL", "FR", weight=100.0)
+    table = exp_c.c_table(results, "FL", "FR", weight=100.0)
     fa = table["forward asymmetric"]
     assert fa["outcomes"] == ["crossed", "crossed"]
     assert fa["left"] == {
@@ -344,24 +373,24 @@ def _bound_table(bounds: dict[str, tuple[float | None, float | None]]) -> dict:
 
 def test_c_bound_checks() -> None:
     even = {k: (50.0, 50.0) for k in PAPER_FORCES}
-    checks = ex.c_bound_checks(_bound_table({**even, "forward asymmetric": (61.0, 59.0)}))
+    checks = exp_c.c_bound_checks(_bound_table({**even, "forward asymmetric": (61.0, 59.0)}))
     assert checks == {
         "forward asymmetric has the highest bound": True,
         "the paper's forward asymmetric forces fit under that bound": True,
     }
     # 60.44 N does not fit under a 55 N bound; a higher bound elsewhere beats forward asymmetric
-    checks = ex.c_bound_checks(
+    checks = exp_c.c_bound_checks(
         _bound_table({**even, "forward asymmetric": (55.0, 59.0), "forward symmetric": (70, 60)})
     )
     assert not any(checks.values())
-    assert not any(ex.c_bound_checks(_bound_table({k: (None, 1.0) for k in even})).values())
+    assert not any(exp_c.c_bound_checks(_bound_table({k: (None, 1.0) for k in even})).values())
 
 
 def test_experiment_c_summary(tmp_path: Path) -> None:
-    summary = ex.run_experiment("C", SHORT, tmp_path)
+    summary = run_experiment("C", SHORT, tmp_path)
     on_disk, md = _read(tmp_path)
     assert on_disk == json.loads(json.dumps(summary))
-    assert list(summary["table"]) == [f"{g} {s}" for g, s in ex.COMBOS]
+    assert list(summary["table"]) == [f"{g} {s}" for g, s in exp_c.COMBOS]
     assert all(row["outcomes"] == ["timeout"] for row in summary["table"].values())
     assert not any(summary["checks"].values())  # no probe yet: no claim holds
     assert len(load_testbed(tmp_path / "testbeds" / "exp-c-flat.toml").regions) == 0
@@ -370,8 +399,8 @@ def test_experiment_c_summary(tmp_path: Path) -> None:
 
 
 def test_unknown_experiment(tmp_path: Path) -> None:
-    with pytest.raises(ex.RunError, match="unknown experiment"):
-        ex.run_experiment("D", SHORT, tmp_path)
+    with pytest.raises(RunError, match="unknown experiment"):
+        run_experiment("D", SHORT, tmp_path)
 
 
 # -- determinism on PyBullet ---------------------------------------------------------------------
@@ -384,7 +413,7 @@ def test_pybullet_run_repeats_exactly(tmp_path: Path) -> None:
     for name in ("one", "two"):
         out = tmp_path / name
         argv = ["run", "--backend", "pybullet", "--testbed", "experiment-a", "--max-time", "16"]
-        assert main([*argv, "--out", str(out)]) == 0
+        assert main([*argv, "--out", str(out)]) == 4  # exit status 4: timeout
         result = json.loads((out / "result.json").read_text())
         assert result.pop("wall_time_s") > 0.0
         files.append((result, (out / "record.json").read_text(), (out / "ticks.json").read_text()))

@@ -19,15 +19,12 @@ import pytest
 from dxl_helpers import start_emulator, stop_emulator
 
 from bt_probe.run.runner import RunSpec, run
+from bt_probe.walk.records import ProbeRecord
 
 
-def _detected(collapse: dict, probes: list[dict]) -> bool:
-    return any(
-        p["leg"] == collapse["leg"]
-        and p["collapsed"]
-        and p["t_start"] - 1e-6 <= collapse["time"] <= p["t_end"] + 1e-6
-        for p in probes
-    )
+def _detected(collapse: dict, probes: list[ProbeRecord]) -> bool:
+    leg, time = collapse["leg"], collapse["time"]
+    return any(p.leg == leg and p.collapsed and p.spans(time) for p in probes)
 
 
 @pytest.mark.slow
@@ -63,7 +60,8 @@ def test_servo_backend_crosses_experiment_a_through_the_physics_emulator(tmp_pat
     # every collapse the physics saw happened under a probe that said so
     assert len(truth["collapses"]) == 3
     assert all(c["probing"] for c in truth["collapses"])
-    assert all(_detected(c, record["probes"]) for c in truth["collapses"]), truth["collapses"]
+    probes = [ProbeRecord.from_json(p) for p in record["probes"]]
+    assert all(_detected(c, probes) for c in truth["collapses"]), truth["collapses"]
 
     # the same outcome as the PyBullet backend driven directly
     direct, direct_record = run(RunSpec(backend="pybullet", testbed="experiment-a"), False)

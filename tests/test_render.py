@@ -76,7 +76,7 @@ def test_render_errors_are_one_line(tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "bt_probe.cli.main",
+            "bt_probe",
             "render",
             "probe_walk",
             "--status",

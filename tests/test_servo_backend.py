@@ -68,7 +68,9 @@ def walk(path: str, max_time: float = 8.0, **kwargs: Any) -> tuple[Any, dict, Se
         made.append(ServoBackend(path, **{**QUICK, **kwargs}))
         return made[0]
 
-    spec = RunSpec(backend="servo", port=path, testbed="flat", max_time=max_time)
+    spec = RunSpec(
+        backend="servo", backend_options={"port": path}, testbed="flat", max_time=max_time
+    )
     result, record = runner.run(spec, progress=False, backend_factory=factory)
     return result, record, made[0]
 
@@ -252,7 +254,7 @@ def test_short_walk_runs_the_bus_loop():
 def test_dry_run_reports_every_servo_and_writes_nothing():
     with emulator() as (_, path):
         proc = subprocess.run(
-            [sys.executable, "-m", "bt_probe.cli.main", "run", "--backend", "servo", "--port", path,
+            [sys.executable, "-m", "bt_probe", "run", "--backend", "servo", "--port", path,
              "--dry-run"],
             capture_output=True, text=True, timeout=60, cwd=ROOT,
         )  # fmt: skip
@@ -273,7 +275,7 @@ def test_dry_run_reports_every_servo_and_writes_nothing():
 
 def test_dry_run_names_the_servos_with_problems():
     with emulator("--fault", "id=12:silent", "--fault", "id=25:hw=voltage") as (_, path):
-        ready, text = runner.dry_run(RunSpec(backend="servo", port=path))
+        ready, text = runner.dry_run(RunSpec(backend="servo", backend_options={"port": path}))
         assert not ready
         assert "servo 12 (FL roll): PROBLEM: no answer to PING" in text
         assert "servo 25 (ML tarsus): PROBLEM: hardware error: input voltage" in text
@@ -362,7 +364,9 @@ def test_lost_port_emulator_killed_mid_walk():
 
         thread = threading.Thread(target=killer, daemon=True)
         thread.start()
-        spec = RunSpec(backend="servo", port=path, testbed="flat", max_time=30.0)
+        spec = RunSpec(
+            backend="servo", backend_options={"port": path}, testbed="flat", max_time=30.0
+        )
         result, record = runner.run(spec, progress=False, backend_factory=factory)
         thread.join(5)
         backend = made[0]
@@ -388,7 +392,9 @@ def test_ctrl_c_stops_safely_and_keeps_the_record():
             if len(ticks) == 15:
                 raise KeyboardInterrupt
 
-        spec = RunSpec(backend="servo", port=path, testbed="flat", max_time=30.0)
+        spec = RunSpec(
+            backend="servo", backend_options={"port": path}, testbed="flat", max_time=30.0
+        )
         result, record = runner.run(
             spec, progress=False, on_tick=interrupt, backend_factory=factory
         )
@@ -419,12 +425,12 @@ def test_cli_fault_exits_non_zero_with_one_line_and_writes_the_run(tmp_path):
     # process's bring-up (imports and the SVM take 3.5 s here), so well after it.
     with emulator("--fault", "id=23:hw=overload@t=10") as (_, path):
         proc = subprocess.run(
-            [sys.executable, "-m", "bt_probe.cli.main", "run", "--backend", "servo", "--port", path,
+            [sys.executable, "-m", "bt_probe", "run", "--backend", "servo", "--port", path,
              "--testbed", "flat", "--max-time", "20", "--out", str(out)],
             capture_output=True, text=True, timeout=120, cwd=ROOT,
         )  # fmt: skip
         assert_safe(path)
-    assert proc.returncode == 1, proc.stderr
+    assert proc.returncode == 5, proc.stderr  # exit status 5: fault
     assert proc.stderr == "bt-probe: fault: servo 23 (ML femur): hardware error: overload\n"
     result = json.loads((out / "result.json").read_text())
     assert result["outcome"] == "fault" and result["backend"] == "servo"

@@ -12,7 +12,7 @@ from bt_probe.bt.loader import load_tree, type_name, validate
 from bt_probe.bt.plugins import default_registry
 from bt_probe.bt.ports import REQUIRED
 from bt_probe.bt.xml_reader import parse_bytes
-from bt_probe.cli import trees as cli_trees
+from bt_probe.cli import main as cli
 from bt_probe.files.resources import data_dir
 
 DATA = Path(__file__).parent / "data" / "trees"
@@ -111,18 +111,19 @@ def test_palette_passes_its_own_model_check(tmp_path: Path) -> None:
 
 
 def test_nodes_command(tmp_path: Path, capsys) -> None:
-    assert cli_trees.main(["nodes"]) == 0
+    assert cli.main(["nodes"]) == 0
     printed = capsys.readouterr().out
     assert printed == palette_xml(default_registry())
     out = tmp_path / "palette.xml"
-    assert cli_trees.main(["nodes", "-o", str(out)]) == 0
+    assert cli.main(["nodes", "-o", str(out)]) == 0
     assert out.read_text() == printed
     assert list(tmp_path.iterdir()) == [out]  # no temporary file left behind
-    assert cli_trees.main(["nodes", "-o", str(tmp_path / "missing" / "p.xml")]) == 2
+    assert cli.main(["nodes", "-o", str(out / "p.xml")]) == 2  # under a file: cannot be
     assert "cannot write" in capsys.readouterr().err
+    assert out.read_text() == printed
 
 
 def test_validate_command_ok(capsys) -> None:
     files = [str(p) for p in FILES]
-    assert cli_trees.main(["validate", *files]) == 0
+    assert cli.main(["validate", *files]) == 0
     assert capsys.readouterr().out == f"ok: {len(files)} files\n"

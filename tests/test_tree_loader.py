@@ -4,7 +4,6 @@ the registry, and a corpus of malformed and hostile files that must each give ex
 
 from __future__ import annotations
 
-import argparse
 import builtins
 import io
 import os
@@ -26,7 +25,7 @@ from bt_probe.bt import xml_reader as xml_safe
 from bt_probe.bt.loader import SubTreeNode, TreeError, load_tree, validate
 from bt_probe.bt.ports import PortedBehaviour
 from bt_probe.bt.registry import NodeMeta
-from bt_probe.cli import trees as cli_trees
+from bt_probe.cli import main as cli
 from bt_probe.files.resources import data_dir
 
 DATA = Path(__file__).parent / "data" / "trees"
@@ -59,16 +58,6 @@ def expectation(path: Path) -> tuple[str, int, str]:
     assert m, f'{path.name}: first line must say `expect line N "text"`'
     file = os.path.normpath(str(path.parent / m["file"])) if m["file"] else str(path)
     return file, int(m["line"]), m["text"].replace('\\"', '"')
-
-
-def cli_module() -> str:
-    """bt_probe.cli.main once the lead has wired validate/nodes into it, else cli_trees itself."""
-    from bt_probe.cli import main as cli
-
-    for action in cli.build_parser()._actions:
-        if isinstance(action, argparse._SubParsersAction) and "validate" in action.choices:
-            return "bt_probe.cli.main"
-    return "bt_probe.cli.trees"
 
 
 # -- shipped trees -----------------------------------------------------------------------
@@ -348,7 +337,7 @@ def test_corpus_is_large_enough() -> None:
 @pytest.mark.parametrize("path", CORPUS, ids=lambda p: p.name)
 def test_corpus_file_gives_exit_2_and_its_line(path: Path, capsys) -> None:
     file, line, text = expectation(path)
-    assert cli_trees.main(["validate", str(path)]) == 2
+    assert cli.main(["validate", str(path)]) == 2
     out = capsys.readouterr()
     assert out.out == ""
     matches = _assert_problem_lines(out.err)
@@ -360,7 +349,7 @@ def test_corpus_file_gives_exit_2_and_its_line(path: Path, capsys) -> None:
 def test_corpus_through_the_command_line() -> None:
     """One `bt-probe validate` process over the whole corpus: every file's line is there."""
     proc = subprocess.run(
-        [sys.executable, "-m", cli_module(), "validate", *map(str, CORPUS)],
+        [sys.executable, "-m", "bt_probe", "validate", *map(str, CORPUS)],
         capture_output=True,
         text=True,
         timeout=120,
@@ -478,7 +467,7 @@ def test_hostile_files_through_the_command_line(hostile) -> None:
     secret = hostile["xxe_local_file.xml"].parent / "secret.txt"
     _age_atime(secret)
     before = os.stat(secret).st_atime_ns
-    cmd = [sys.executable, "-m", cli_module(), "validate"]
+    cmd = [sys.executable, "-m", "bt_probe", "validate"]
     runs = {name: [str(hostile[name])] for name in ALONE}
     runs["all"] = [str(p) for p in hostile.values()]
     procs = {

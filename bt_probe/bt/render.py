@@ -18,6 +18,7 @@ from py_trees.behaviour import Behaviour
 
 from bt_probe.bt.ports import blackboard_reference
 from bt_probe.errors import BtProbeError
+from bt_probe.files import atomic
 
 FORMATS = ("svg", "png", "pdf", "dot", "text")
 
@@ -219,13 +220,13 @@ def render(
         text = to_text(root, statuses)
         if out is None:
             return text
-        out.write_text(text, encoding="utf-8")
+        atomic.write_text(out, text)
         return None
     graph = to_graph(root, statuses, title, keys=keys)
     if fmt == "dot":
         if out is None:
             return graph.source
-        out.write_text(graph.source, encoding="utf-8")
+        atomic.write_text(out, graph.source)
         return None
     import graphviz
 
@@ -235,9 +236,7 @@ def render(
         raise RenderError("graphviz's 'dot' is not installed (apt-get install graphviz)") from None
     if out is None:
         raise RenderError(f"{fmt} output needs -o FILE")
-    tmp = out.with_name(f".{out.name}.partial")
-    tmp.write_bytes(data)
-    tmp.replace(out)
+    atomic.write_bytes(out, data)
     return None
 
 

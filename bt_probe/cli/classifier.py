@@ -4,57 +4,60 @@
     bt-probe classifier train --data probes_pybullet.csv --data probes.csv --out collapse_svm.skops
     bt-probe classifier evaluate --model collapse_svm.skops --data probes_pybullet.csv --out eval/
 
-`bt_probe.cli.main` calls `add_commands(subparsers)` while building its parser and
-`handle(args)` for the exit code (None: not a classifier command).
+Any backend with ground truth, snapshots and region materials can make a dataset
+(`bt_probe.run.probe_generation`); the backend table says which.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import os
 import shlex
 import sys
 import time
 from pathlib import Path
 
-from bt_probe.errors import BtProbeError
+from bt_probe.cli import common
+from bt_probe.files import atomic
+from bt_probe.robot.backend import Capability
+
+#: What a backend must have to make a probe dataset.
+NEEDS = (Capability.GROUND_TRUTH, Capability.SNAPSHOT, Capability.REGION_MATERIAL)
 
 COMMAND = "classifier"
 
-#: What the JSON beside a kinematic dataset says about where its numbers come from.
-KINEMATIC_NOTE = (
-    "kinematic-backend data: the ideal robot on a static spring contact model (damping has "
-    "no effect; a collapse drops the load to zero at once). Not PyBullet, not hardware: the "
-    "shipped model is trained on it together with PyBullet probes (docs/classifier.md)."
-)
-#: ... and beside a PyBullet dataset.
-PYBULLET_NOTE = (
-    "PyBullet data: the hexapod multibody posed once per kind of tile (ProbeStep's own "
-    "posing), snapshotted, and each probe restored from it and pushed (ProbeStep.push) on a "
-    "tile with the probe's scaled contact stiffness, damping and strength; label: the tile's "
-    "release (probe_generate.PyBulletProber). Simulation, not hardware."
+#: What the JSON beside a dataset says about where its numbers come from, per backend.
+NOTES = {
+    "kinematic": "kinematic-backend data: the ideal robot on a static spring contact model "
+    "(damping has no effect; a collapse drops the load to zero at once). Not PyBullet, not "
+    "hardware: the shipped model is trained on it together with PyBullet probes "
+    "(docs/classifier.md).",
+    "pybullet": "PyBullet data: the hexapod multibody posed once per kind of tile (ProbeStep's "
+    "own posing pieces), snapshotted, and each probe restored from it and pushed (ProbeStep's "
+    "push piece) on a tile with the probe's scaled contact stiffness, damping and strength; "
+    "label: the tile's release (bt_probe.run.probe_generation.Prober). Simulation, not "
+    "hardware.",
+}
+OTHER_NOTE = (
+    "data from the {backend} backend, posed and pushed by ProbeStep's own pieces from a "
+    "snapshot (bt_probe.run.probe_generation.Prober); label: the backend's ground truth."
 )
 
 
-def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    c = subparsers.add_parser(
-        COMMAND,
-        help="collapse classifier: make a probe dataset, train the SVM, evaluate it",
-        description="The SVM collapse detector (paper Sec. IV-C): datasets, training, reports.",
-    )
+def add_arguments(c: argparse.ArgumentParser) -> None:
+    c.description = "The SVM collapse detector (paper Sec. IV-C): datasets, training, reports."
     sub = c.add_subparsers(dest="classifier_command", required=True, parser_class=type(c))
     d = sub.add_parser("dataset", help="probe materials in simulation and write a CSV")
-    d.add_argument("--backend", choices=("kinematic", "pybullet"), default="kinematic")
-    d.add_argument("--n", type=int, default=2100, help="number of probes (default 2100)")
+    common.add_backend_arguments(d, NEEDS, "backends with ground truth, snapshots and materials")
+    d.add_argument("--n", type=int, default=2100, help="number of probes")
     d.add_argument("--seed", type=int, default=0, help="random seed (recorded beside the CSV)")
     d.add_argument("--out", type=Path, required=True, help="CSV file; FILE.json beside it")
     d.add_argument(
         "--workers",
         type=int,
         default=1,
-        help="worker processes (default 1); the rows are the same for any number",
+        help="worker processes; the rows are the same for any number",
     )
     t = sub.add_parser("train", help="train the SVM on datasets; MODEL + MODEL card JSON")
     t.add_argument(
@@ -73,20 +76,13 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--seed", type=int, default=0, help="seed of the leave-one-out training")
 
 
-def handle(args: argparse.Namespace) -> int | None:
-    """The exit code of a classifier command; None for any other command."""
-    if getattr(args, "command", None) != COMMAND:
-        return None
-    try:
-        sub = args.classifier_command
-        if sub == "dataset":
-            return cmd_dataset(args)
-        if sub == "train":
-            return cmd_train(args)
-        return cmd_evaluate(args)
-    except BtProbeError as e:
-        print(f"bt-probe: error: {str(e).replace(chr(10), ' ')}", file=sys.stderr)
-        return e.exit_code
+def main(args: argparse.Namespace) -> int:
+    sub = args.classifier_command
+    if sub == "dataset":
+        return cmd_dataset(args)
+    if sub == "train":
+        return cmd_train(args)
+    return cmd_evaluate(args)
 
 
 def _dataset_command(args: argparse.Namespace) -> str:
@@ -147,19 +143,17 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         "generation_wall_s": round(wall, 1),
         "workers": workers,
     }
-    if args.backend == "kinematic":
-        meta["note"] = KINEMATIC_NOTE
-    else:
-        meta["note"] = PYBULLET_NOTE
+    meta["note"] = NOTES.get(args.backend, OTHER_NOTE.format(backend=args.backend))
     meta_path = path.with_suffix(".json")
-    meta_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    atomic.write_json(meta_path, meta)
     print(f"{len(rows)} probes ({meta['collapsed']} collapsed) -> {path}, {meta_path}")
     return 0
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     from bt_probe.collapse.dataset import read_dataset
-    from bt_probe.collapse.svm import save, train
+    from bt_probe.collapse.svm import save
+    from bt_probe.collapse.training import train
 
     data = [read_dataset(d) for d in args.data]
     model, card = train(data, seed=args.seed)
@@ -185,7 +179,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from bt_probe.collapse.dataset import read_dataset
-    from bt_probe.collapse.svm import evaluate_report, load
+    from bt_probe.collapse.evaluation import evaluate_report
+    from bt_probe.collapse.svm import load
 
     detector = load(args.model)
     data = read_dataset(args.data)
@@ -193,17 +188,3 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print((args.out / "evaluation.md").read_text(encoding="utf-8"), end="")
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`python -m bt_probe.cli.classifier ...`, until bt_probe.cli.main wires the commands in."""
-    from bt_probe.cli.main import _Parser
-
-    p = _Parser(prog="bt-probe")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_commands(sub)
-    return handle(p.parse_args([COMMAND, *(sys.argv[1:] if argv is None else argv)])) or 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,55 +1,65 @@
-"""`bt-probe validate FILE...` and `bt-probe nodes [-o FILE]`.
+"""`bt-probe validate FILE...`, `bt-probe nodes [-o FILE]` and `bt-probe render TREE`.
 
-`add_commands(subparsers)` adds both to the main parser and `handle(args)` runs them (None for
-any other command). validate: exit 0 and "ok: N files", or exit 2 with one `file:line: message`
-line per problem on stderr. nodes: the Groot2 palette (TreeNodesModel) on stdout or to a file.
+validate: exit 0 and "ok: N files", or exit 2 with one `file:line: message` line per problem
+on stderr. nodes: the Groot2 palette (TreeNodesModel) on stdout or to a file. render: the
+tree as a graph or as text, coloured by a run's statuses on request. None of them loads the
+numerical stack (numpy, scipy, scikit-learn, PyBullet).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 from bt_probe.errors import BtProbeError
+from bt_probe.files import atomic
 
-COMMANDS = ("validate", "nodes")
 
-
-def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    v = subparsers.add_parser(
-        "validate",
-        help="check BehaviorTree.CPP v4 tree files against the registered nodes",
-        description="Check tree files (and the files they include); report every problem "
-        "as file:line: message.",
+def add_validate_arguments(v: argparse.ArgumentParser) -> None:
+    v.description = (
+        "Check tree files (and the files they include); report every problem as "
+        "file:line: message. Exit status 0 when all are valid, 2 otherwise."
     )
     v.add_argument("files", nargs="+", metavar="FILE", help="tree file (path or shipped name)")
-    n = subparsers.add_parser(
-        "nodes",
-        help="print the Groot2 node palette (TreeNodesModel) of every registered node",
-    )
+
+
+def add_nodes_arguments(n: argparse.ArgumentParser) -> None:
     n.add_argument("-o", "--output", type=Path, default=None, metavar="FILE", help="write here")
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write `text` to `path` via a temporary file, so nothing is left half-written."""
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def add_render_arguments(r: argparse.ArgumentParser) -> None:
+    r.add_argument("tree", help="a tree file or a shipped tree's name")
+    r.add_argument(
+        "-o",
+        "--out",
+        type=Path,
+        default=None,
+        help="output file; its extension picks the format unless --format",
+    )
+    r.add_argument(
+        "--format",
+        choices=("svg", "png", "pdf", "dot", "text"),
+        default=None,
+        help="output format (default: from -o, else text)",
+    )
+    r.add_argument(
+        "--status",
+        type=Path,
+        default=None,
+        metavar="RUNDIR",
+        help="colour nodes by their status in this run's record",
+    )
+    r.add_argument(
+        "--tick", type=int, default=None, help="with --status: which tick (default: the last)"
+    )
+    r.add_argument("--no-keys", action="store_true", help="leave out blackboard keys")
 
 
-def cmd_validate(args: argparse.Namespace) -> int:
-    from bt_probe.bt.loader import validate
+def validate(args: argparse.Namespace) -> int:
+    from bt_probe.bt.loader import validate as check
 
-    errors = validate(args.files)
+    errors = check(args.files)
     if errors:
         for e in errors:
             print(str(e).replace("\n", " "), file=sys.stderr)
@@ -59,7 +69,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_nodes(args: argparse.Namespace) -> int:
+def nodes(args: argparse.Namespace) -> int:
     from bt_probe.bt.exporter import palette_xml
     from bt_probe.bt.plugins import default_registry
 
@@ -68,39 +78,21 @@ def cmd_nodes(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
         return 0
     try:
-        _write_atomic(args.output, text)
+        atomic.write_text(args.output, text)
     except OSError as e:
-        print(f"{args.output}: cannot write: {e.strerror or e}", file=sys.stderr)
-        return 2
+        raise BtProbeError(f"{args.output}: cannot write: {e.strerror or e}") from None
     return 0
 
 
-def handle(args: argparse.Namespace) -> int | None:
-    """The exit code of a validate/nodes command; None for any other command."""
-    command = getattr(args, "command", None)
-    if command not in COMMANDS:
-        return None
-    try:
-        return cmd_validate(args) if command == "validate" else cmd_nodes(args)
-    except BtProbeError as e:  # e.g. a behaviour plugin that fails to import
-        print(str(e).replace("\n", " "), file=sys.stderr)
-        return e.exit_code
+def render(args: argparse.Namespace) -> int:
+    from bt_probe.bt.render import render_file
 
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (`python -m bt_probe.cli.trees`), same commands as `bt-probe`."""
-
-    class _Parser(argparse.ArgumentParser):
-        def error(self, message: str) -> None:
-            self.exit(2, f"{self.prog}: error: {message}\n")
-
-    parser = _Parser(prog="bt-probe")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_commands(sub)
-    args = parser.parse_args(argv)
-    code = handle(args)
-    return 2 if code is None else code
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    fmt = args.format or (args.out.suffix.lstrip(".") if args.out else "text")
+    text = render_file(
+        args.tree, args.out, fmt, status_dir=args.status, tick=args.tick, keys=not args.no_keys
+    )
+    if text is not None:
+        print(text, end="")
+    elif args.out is not None:
+        print(f"wrote {args.out}")
+    return 0

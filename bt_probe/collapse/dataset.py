@@ -1,7 +1,7 @@
 """Probe datasets for the collapse classifier: the CSV format, its checks, and the sampling plan.
 
 One row per probe: which material it pushed on, whether the ground truth saw it collapse, the
-four features the detectors use (`bt_probe.collapse.profile.FEATURE_NAMES`) and the randomised
+four features the detectors use (`bt_probe.collapse.features`) and the randomised
 parameters of that probe (how the material's numbers were scaled, the target force and the
 noise put on the torque-derived force). `read_dataset` refuses a file with a missing column,
 an empty cell or a NaN, with one line naming the file and the column.
@@ -25,8 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bt_probe.collapse.profile import FEATURE_NAMES
+from bt_probe.collapse.features import FEATURE_NAMES
 from bt_probe.errors import BtProbeError
+from bt_probe.files import atomic
 
 #: The paper's surfaces (Sec. IV-C): three that collapse, four that do not.
 PAPER_MATERIALS = ("styrofoam", "peat", "thin_ice", "wood", "hard_ice", "gravel", "sand")
@@ -113,14 +114,11 @@ def sample_plan(
 def write_dataset(rows: list[ProbeRow], path: str | Path) -> Path:
     """Write the CSV (atomically: a temporary file renamed into place)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as f:
+    with atomic.replacing(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=list(COLUMNS), lineterminator="\n")
         w.writeheader()
         for r in rows:
             w.writerow(r.as_csv())
-    tmp.replace(path)
     return path
 
 

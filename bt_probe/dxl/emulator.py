@@ -52,44 +52,39 @@ Faults on demand, `Fault.parse(spec)`; the grammar::
 
 e.g. ``id=12:silent@t=3``, ``id=5:hw=overload@t=2``, ``crc@p=0.1``, ``late=20@p=0.5,t=1``.
 
-Run it as its own process: ``python -m bt_probe.dxl.emulator --robot hexapod [--baud B]
-[--wire-timing] [--fault SPEC ...]`` prints the pty path on the first line of stdout and serves
-until SIGINT or SIGTERM (or, with ``--exit-on-close``, until the client that talked to it closes
-the pty). (The SDK busy-waits; an emulator thread in the same process fights it for the GIL.)
-Physics mode adds ``--physics pybullet --testbed TESTBED [--gait G] [--stance S]
-[--start-offset DX DY] [--truth-out FILE] [--gui]``: the robot stands where a walk with the same
-options starts (`bt_probe.walk.gait.start_pose`), and FILE gets the ground truth (fall, collapses,
-body pose, simulated time) as JSON on exit, written atomically.
+Run it as its own process, ``bt-probe emulate`` (`bt_probe.cli.emulate`): it prints the pty
+path on the first line of stdout and serves until SIGINT or SIGTERM. (The SDK busy-waits; an
+emulator thread in the same process fights it for the GIL.) This module imports no simulator:
+in physics mode the command line builds the backend and hands it in.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import math
 import os
 import random
 import select
-import signal
-import sys
 import time
 import tty
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any
 
 from bt_probe.dxl import control_table as ct
 from bt_probe.dxl import protocol as p
+from bt_probe.dxl.joints import JointGoal, Joints
+from bt_probe.dxl.units import (
+    COUNTS_PER_REV,
+    CURRENT_UNIT_MA,
+    RETURN_DELAY_UNIT_S,
+    VELOCITY_UNIT_RPM,
+    WATCHDOG_UNIT_S,
+)
 
 if TYPE_CHECKING:
-    from bt_probe.dxl.physics_link import PhysicsJoints
     from bt_probe.model.robot_description import RobotDescription
 
-COUNTS_PER_REV = 4096
-VELOCITY_UNIT_RPM = 0.229
-CURRENT_UNIT_MA = 3.36
-WATCHDOG_UNIT_S = 0.020
-RETURN_DELAY_UNIT_S = 2e-6
 WATCHDOG_ERROR = 0xFF
 
 _KINDS = ("silent", "hw", "crc", "drop", "late", "stray", "freeze", "load")
@@ -394,40 +389,6 @@ Response = tuple[int | None, bytes]
 """(servo ID the response comes from, or None for a bus-level packet; the bytes)."""
 
 
-@dataclass(frozen=True)
-class JointGoal:
-    """What one servo asks of its joint for the next period (physics mode).
-
-    position: target (raw counts); speed: the profile's speed limit (counts/s, 0: none);
-    torque: whether the motor holds (False: the joint goes limp).
-    """
-
-    position: int
-    speed: float
-    torque: bool
-
-
-class Joints(Protocol):
-    """An external joint model behind the servos (physics mode; `bt_probe.dxl.physics_link`).
-
-    The bus hands it every servo's goal once per goal-position sync/bulk write and reads the
-    present values back; it owns the clock the servos report.
-    """
-
-    @property
-    def time(self) -> float:
-        """Simulated time (s) since the model started."""
-        ...
-
-    def apply_goals(self, goals: dict[int, JointGoal]) -> None:
-        """Take the goals as joint targets and advance one control period."""
-        ...
-
-    def present(self, servo_id: int) -> tuple[float, float, float]:
-        """(position in raw counts, speed in counts/s, current in mA) of a servo's joint now."""
-        ...
-
-
 class ServoBus:
     """Emulated servos on one bus, answering instruction packets."""
 
@@ -469,7 +430,7 @@ class ServoBus:
         self.stats = {"packets": 0, "crc_errors": 0, "responses": 0, "periods": 0}
 
     @classmethod
-    def from_robot(cls, robot, **kwargs) -> ServoBus:
+    def from_robot(cls, robot: RobotDescription, **kwargs: Any) -> ServoBus:
         """One servo per joint of a `RobotDescription`, standing at the joint's rest angle."""
         positions = {}
         for leg in robot.legs:
@@ -926,144 +887,3 @@ class PtyPort:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Serve a robot's servos on a pty; the pty path is the first line of stdout."""
-    ap = argparse.ArgumentParser(
-        prog="bt-probe emulate",
-        description="Emulate a robot's MX-106(2.0) servos (Protocol 2.0) on a pseudo-terminal.",
-    )
-    ap.add_argument("--robot", default="hexapod", help="shipped robot name or description file")
-    ap.add_argument("--baud", type=int, default=1_000_000, help="bus baud rate (for timing)")
-    ap.add_argument(
-        "--wire-timing",
-        action="store_true",
-        help="delay answers by Return Delay Time and pace them to the baud rate",
-    )
-    ap.add_argument(
-        "--fault", action="append", default=[], metavar="SPEC", help="e.g. id=12:silent@t=3"
-    )
-    ap.add_argument("--load", type=float, default=0.0, help="load current (mA) on every servo")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the fault dice (and the sim)")
-    phys = ap.add_argument_group(
-        "physics mode",
-        "the joints are a simulated robot's; one control period per goal-position sync write",
-    )
-    phys.add_argument("--physics", choices=("pybullet",), help="simulate the robot's joints")
-    phys.add_argument("--testbed", help="shipped testbed name or file (default experiment-a)")
-    phys.add_argument("--gait", choices=("forward", "backward"), help="walk direction (start)")
-    phys.add_argument("--stance", choices=("symmetric", "asymmetric"), help="start stance")
-    phys.add_argument(
-        "--start-offset",
-        nargs=2,
-        type=float,
-        default=(0.0, 0.0),
-        metavar=("DX", "DY"),
-        help="shift of the start pose (m), as the walk's",
-    )
-    phys.add_argument("--truth-out", metavar="FILE", help="ground truth JSON, written on exit")
-    phys.add_argument("--gui", action="store_true", help="show the simulation (PyBullet GUI)")
-    ap.add_argument(
-        "--exit-on-close",
-        action="store_true",
-        help="end when the client that talked to the bus closes the pty",
-    )
-    args = ap.parse_args(argv)
-
-    from bt_probe.errors import BtProbeError
-    from bt_probe.model.robot_description import load_robot
-
-    def fail(message: str) -> int:
-        print(f"error: {message}", file=sys.stderr)
-        return 2
-
-    try:
-        faults = [Fault.parse(s) for s in args.fault]
-        robot = load_robot(args.robot)
-    except (FaultSpecError, BtProbeError) as exc:
-        return fail(str(exc))
-    if args.baud <= 0:
-        return fail(f"--baud must be positive, got {args.baud}")
-    physics_only = {
-        "--testbed": args.testbed is not None,
-        "--gait": args.gait is not None,
-        "--stance": args.stance is not None,
-        "--start-offset": tuple(args.start_offset) != (0.0, 0.0),
-        "--truth-out": args.truth_out is not None,
-        "--gui": args.gui,
-    }
-    if args.physics is None and any(physics_only.values()):
-        named = ", ".join(k for k, v in physics_only.items() if v)
-        return fail(f"{named} needs --physics")
-    if args.physics is not None and args.load:
-        return fail(
-            "--load has no meaning with --physics (current comes from the simulation; "
-            "--fault load=MA overrides it)"
-        )
-    joints = None
-    if args.physics is not None:
-        try:
-            joints = _physics_joints(robot, args)
-        except BtProbeError as exc:
-            return fail(str(exc))
-        bus = ServoBus(
-            joints.initial_positions(),
-            faults=faults,
-            baud=args.baud,
-            wire_timing=args.wire_timing,
-            seed=args.seed,
-            joints=joints,
-        )
-    else:
-        bus = ServoBus.from_robot(
-            robot,
-            faults=faults,
-            baud=args.baud,
-            wire_timing=args.wire_timing,
-            load_ma=args.load,
-            seed=args.seed,
-        )
-    stop = {"flag": False}
-
-    def _on_signal(signum: int, frame: object) -> None:
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, _on_signal)
-    signal.signal(signal.SIGTERM, _on_signal)
-    try:
-        with PtyPort() as port:
-            print(port.path, flush=True)
-            if args.exit_on_close:
-                port.release_slave()
-            bus.serve(port, lambda: stop["flag"], stop_on_hangup=args.exit_on_close)
-    finally:
-        if joints is not None:
-            joints.close()
-            if args.truth_out:
-                from bt_probe.dxl.physics_link import write_json_atomic
-
-                write_json_atomic(args.truth_out, joints.truth_record())
-    return 0
-
-
-def _physics_joints(robot: RobotDescription, args: argparse.Namespace) -> PhysicsJoints:
-    """The simulated robot for physics mode, standing where the walk will start.
-
-    The emulator's entry point is a runner-layer program (it joins a backend to the servos),
-    so it may import a backend; the core (`bt_probe.dxl`, `physics_link` included) never does:
-    PyBullet is imported here, lazily, only when physics mode is asked for.
-    """
-    from bt_probe.backends.pybullet_sim import PyBulletBackend
-    from bt_probe.dxl.physics_link import PhysicsJoints
-    from bt_probe.model.testbed import load_testbed
-    from bt_probe.walk.gait import start_pose
-
-    testbed = load_testbed(args.testbed or "experiment-a")
-    start = start_pose(robot, testbed, args.gait, args.stance, tuple(args.start_offset))
-    backend = PyBulletBackend(testbed, seed=args.seed, gui=args.gui)
-    return PhysicsJoints(robot, backend, start)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

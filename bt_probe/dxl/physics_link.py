@@ -21,24 +21,17 @@ emulator's `main()` (the runner-layer program), which imports PyBullet lazily.
 
 from __future__ import annotations
 
-import contextlib
-import json
-import math
-import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
-from bt_probe.dxl.emulator import COUNTS_PER_REV, JointGoal
+from bt_probe.dxl.joints import JointGoal
+from bt_probe.dxl.units import RAD_PER_COUNT
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.robot.backend import Sensing, Truth
 from bt_probe.walk.gait import StartPose
-
-RAD_PER_COUNT = 2.0 * math.pi / COUNTS_PER_REV
 
 
 class PhysicsBackend(Protocol):
@@ -199,19 +192,3 @@ class PhysicsJoints:
     def close(self) -> None:
         """Release the simulator (truth_record still answers afterwards)."""
         self.backend.close()
-
-
-def write_json_atomic(path: str | os.PathLike[str], data: Any) -> None:
-    """Write `data` as JSON to `path` all at once: a temporary file beside it, then a rename,
-    so a reader never sees half a file."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise

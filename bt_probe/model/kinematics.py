@@ -41,6 +41,11 @@ _SEED_TABLE_SIZE = 4096  # postures sampled once per leg; restarts start from th
 _SEED_TABLE_SEED = 20240611  # fixed: restarts, like everything else, are deterministic.
 _N_RESTARTS = 8  # restart attempts after a failed warm start.
 
+#: An IK solution further than this from its target counts as a workspace violation (m).
+IK_TOLERANCE = 2e-3
+#: How closely IK solves each foot target (m): well under the backends' contact tolerances.
+IK_SOLVE_TOLERANCE = 1e-5
+
 
 @dataclass(frozen=True)
 class IKResult:

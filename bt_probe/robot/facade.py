@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from bt_probe.model.kinematics import LegKinematics, workspace_radius
+from bt_probe.model.kinematics import (
+    IK_SOLVE_TOLERANCE,
+    IK_TOLERANCE,
+    LegKinematics,
+    workspace_radius,
+)
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.robot.backend import Backend, Sensing
 from bt_probe.walk.force_model import predicted_forces
-
-#: An IK solution further than this from its target counts as a workspace violation (m).
-IK_TOLERANCE = 2e-3
-#: How closely IK solves each foot target (m): well under the backends' contact tolerances.
-IK_SOLVE_TOLERANCE = 1e-5
 
 
 class Robot:

@@ -1,4 +1,4 @@
-"""Generate labelled probes in simulation (runner layer: joins ProbeStep to a backend).
+"""Generate labelled probes in simulation (runner layer: joins the probing pieces to a backend).
 
 Each probe is the right front leg of the hexapod probing one 16 x 16 cm region of a material
 on a small wooden testbed made in memory, the material's stiffness, strength and damping
@@ -6,24 +6,21 @@ scaled around the shipped values (`bt_probe.collapse.dataset.sample_plan`), the 
 drawn target force, and Gaussian noise put on the torque-derived force samples before the
 features are taken. The label is the backend's ground truth: did the region give way.
 
-Both backends, one push: every probe runs `ProbeStep.push`, the behaviour's own push-and-hold
-loop, from a robot posed exactly as ProbeStep poses it (centroid, then favourable point, then
-the foot over the probe point).
+Any backend with ground truth, snapshots and region materials can make a dataset (the
+backend table says which: kinematic and pybullet ship with them). Every probe runs
+ProbeStep's own pieces (`bt_probe.behaviours.probing`): the robot is posed once per kind of
+tile exactly as ProbeStep poses it (`PoseOverProbe`: centroid, favourable point, the foot
+over the probe point) and the backend snapshotted where the push begins, with the Robot
+facade's state copied beside it. Each probe restores that, gives the region the probe's
+material (`set_region_material`) and runs only the push: the same probe twice gives
+identical rows, whatever ran in between. A tile cannot change kind in PyBullet (a
+collapsible one is dynamic and held by a constraint), hence a world per kind; the kinematic
+backend is static and ignores damping (the `damping_scale` column is drawn but has no effect
+there). `probe_full` is the reference the fast path is checked against: a whole probe
+(posing included) on a fresh world built for that probe's material, about seven times
+slower on PyBullet.
 
-- kinematic (`KinematicProber`): the robot is posed once; each probe starts from a copy of
-  that state with the region's material swapped in and runs only the push. The kinematic
-  backend is static: it ignores damping (the `damping_scale` column is drawn but has no effect
-  there).
-- pybullet (`PyBulletProber`, the issue's target): the robot is posed once per kind of tile in
-  one PyBullet world and the simulation snapshotted where the push begins
-  (`PyBulletBackend.snapshot`: PyBullet's saveState and the backend's Python-side state, with
-  the Robot facade's state copied beside it). Each probe restores the snapshot, gives the
-  region the probe's material (`set_region_material`) and runs only the push: the same probe
-  twice gives identical rows, whatever ran in between. `probe_full` is the reference it is
-  checked against: a whole ProbeStep (posing included) on a fresh world built for that
-  probe's material, about seven times slower.
-
-`generate` runs a plan on either, in worker processes if asked; rows come back in plan order.
+`generate` runs a plan, in worker processes if asked; rows come back in plan order.
 """
 
 from __future__ import annotations
@@ -35,24 +32,31 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from py_trees.common import Status
 
-from bt_probe.behaviours.probe_step import ProbeStep
+from bt_probe.behaviours import probing
+from bt_probe.behaviours.base import Task, WalkBehaviour
+from bt_probe.behaviours.manoeuvres import on_ground
 from bt_probe.collapse.dataset import ProbeParams, ProbeRow
-from bt_probe.collapse.profile import Decision, ProbeProfile, ThresholdDetector
+from bt_probe.collapse.profile import Detector, ProbeProfile
+from bt_probe.collapse.threshold import ThresholdDetector
 from bt_probe.errors import RunError
 from bt_probe.files.toml_check import Table
 from bt_probe.model.materials import Material, load_materials
 from bt_probe.model.testbed import Testbed, parse_testbed
+from bt_probe.robot import backend_table
+from bt_probe.robot.backend import Capability, ground_truth
 from bt_probe.robot.facade import Robot
 from bt_probe.run import runner
-from bt_probe.testing.harness import Ticker, make_robot
+from bt_probe.run.tick import Ticker
 
 LEG = "FR"
-BACKENDS = ("kinematic", "pybullet")
+#: What a backend needs to make a dataset the fast way.
+NEEDS = (Capability.GROUND_TRUTH, Capability.SNAPSHOT, Capability.REGION_MATERIAL)
 #: Ticks after which a probe that has not ended is a bug, not a data point.
 MAX_TICKS = 5000
-#: The material a PyBullet world is posed on, for a collapsible tile and for a fixed one
-#: (any of the kind: the foot does not touch the tile before the push).
+#: The material a world is posed on for each kind of tile (collapsible or not), where a
+#: backend cannot change a tile's kind (any of the kind: the foot waits over it).
 POSE_MATERIALS = {True: "styrofoam", False: "wood"}
 
 
@@ -115,79 +119,88 @@ def noisy_features(profile: ProbeProfile, p: ProbeParams) -> tuple[float, float,
     return (float(f[0]), float(f[1]), float(f[2]), float(f[3]))
 
 
-class _Posed(ProbeStep):
-    """ProbeStep up to the push: keeps a copy of the robot over the probe point, then stops."""
+class PoseOverProbe(WalkBehaviour):
+    """ProbeStep's moves up to its push, from the pieces: pose for the probe, lift the foot
+    over the probe point, then hand `at_push(index, point)` the state where the push begins.
 
-    snapshot: tuple[Robot, int, np.ndarray] | None = None
+    `at_push` runs inside the tick that would start the push, before that tick's commands go
+    to the robot: exactly where a whole ProbeStep's push begins. FAILURE if the robot cannot
+    be posed or the point is out of reach (no push to begin)."""
 
-    def push(self, i, point, f_target, profile):  # type: ignore[override]
-        self.snapshot = (copy.deepcopy(self._r()), i, np.asarray(point, dtype=float).copy())
-        return None
-        yield  # a generator like the method it replaces
+    def __init__(self, leg: str, at_push: Callable[[int, np.ndarray], None]) -> None:
+        super().__init__(name=f"pose over {leg}'s probe")
+        self.leg, self.at_push = leg, at_push
 
-
-def run_push(
-    step: ProbeStep, robot: Robot, index: int, point: np.ndarray, p: ProbeParams
-) -> ProbeProfile:
-    """Run ProbeStep's own push (and hold) of foot `index` on `point` to `p`'s target force,
-    one control period at a time on `robot`; the recorded force/displacement profile."""
-    step.robot = robot
-    profile = ProbeProfile()
-    push = step.push(index, point, p.target_force, profile)
-    for _ in range(MAX_TICKS):
-        try:
-            next(push)
-        except StopIteration:
-            return profile
-        robot.apply()
-        robot.step()
-    raise RunError(f"{p.material}: the push did not end in {MAX_TICKS} ticks")
+    def run(self) -> Task:
+        w = self.walker
+        i = w.robot.index(self.leg)
+        target_xy = probing.probe_target(w, self.leg)
+        point = on_ground(target_xy)
+        if (yield from probing.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
+            return Status.FAILURE
+        if not probing.reachable(w, i, point):
+            return Status.FAILURE
+        yield from probing.lift_over(w, i, point)
+        self.at_push(i, point.copy())
+        return Status.SUCCESS
 
 
-class KinematicProber:
-    """Probe after probe on the kinematic backend, each from the same posed state."""
+class Push(WalkBehaviour):
+    """ProbeStep's push alone: foot `index` on `point`, to `force`; keeps the profile."""
 
-    def __init__(self, materials: dict[str, Material] | None = None) -> None:
-        self.materials = materials or load_materials()
-        robot, ledger, _ = make_robot("flat")
-        self.point_xy = ledger.primary_target(LEG, robot.feet_xy())
-        testbed = probe_testbed(self.point_xy, self.materials["wood"], self.materials)
-        robot, _, _ = make_robot(testbed)
-        posed = _Posed(leg=LEG)
-        ticker = Ticker(posed, robot)
-        for _ in range(MAX_TICKS):
-            ticker.tick()
-            if posed.snapshot is not None:
-                break
-        if posed.snapshot is None:
-            raise RunError(f"{LEG}: the probe never reached its push")
-        self.robot, self.index, self.point = posed.snapshot
-        self.step = ProbeStep(leg=LEG)
+    def __init__(self, index: int, point: np.ndarray, force: float) -> None:
+        super().__init__(name="push")
+        self.index, self.point, self.force = index, point, force
+        self.profile: ProbeProfile | None = None
 
-    def probe(self, p: ProbeParams) -> ProbeRow:
-        material = scaled_material(self.materials[p.material], p)
-        r = copy.deepcopy(self.robot)
-        r.backend.testbed = probe_testbed(self.point_xy, material, self.materials)
-        r.backend.collapsed = np.zeros(1, dtype=bool)
-        r.backend.events = []
-        profile = run_push(self.step, r, self.index, self.point, p)
-        return ProbeRow(p, bool(r.backend.truth().collapses), noisy_features(profile, p))
+    def run(self) -> Task:
+        self.profile = yield from probing.push(self.walker, self.index, self.point, self.force)
+        return Status.SUCCESS
 
 
-class _PosedHere(ProbeStep):
-    """ProbeStep up to the push: calls `at_push(i, point)` there (nothing copied), then stops.
+class FullProbe(WalkBehaviour):
+    """A whole probe from the pieces (posing, push, decision, standing on or lifting off),
+    pushing to a given force instead of the one the posed robot would aim for."""
 
-    The callback runs inside the tick that would start the push, before that tick's
-    `apply`/`step`: exactly where the full ProbeStep's push begins.
-    """
+    def __init__(self, leg: str, force: float, detector: Detector) -> None:
+        super().__init__(name=f"probe {leg}")
+        self.leg, self.force, self.decider = leg, force, detector
+        self.profile: ProbeProfile | None = None
 
-    at_push: Callable[[int, np.ndarray], None] | None = None
+    def run(self) -> Task:
+        w = self.walker
+        i = w.robot.index(self.leg)
+        target_xy = probing.probe_target(w, self.leg)
+        point = on_ground(target_xy)
+        if (yield from probing.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
+            return Status.FAILURE
+        if not probing.reachable(w, i, point):
+            return Status.FAILURE
+        yield from probing.lift_over(w, i, point)
+        own = probing.target_force(w, i, target_xy)  # "untested" is judged against this
+        self.profile = yield from probing.push(w, i, point, self.force)
+        verdict = probing.decide(
+            self.decider, self.profile, own, w.robot.desc.motion.probe_min_fraction
+        )
+        yield from (probing.stand_on if verdict.held else probing.lift_clear)(w, i, point)
+        return Status.SUCCESS
 
-    def push(self, i, point, f_target, profile):  # type: ignore[override]
-        if self.at_push is not None:
-            self.at_push(i, np.asarray(point, dtype=float).copy())
-        return None
-        yield  # a generator like the method it replaces
+
+def run_push(robot: Robot, index: int, point: np.ndarray, p: ProbeParams) -> ProbeProfile:
+    """Push foot `index` on `point` to `p`'s target force, one control period a tick on
+    `robot`; the recorded force/displacement profile."""
+    push = Push(index, point, p.target_force)
+    ticker = Ticker(push, robot)
+    ticker.run(MAX_TICKS)
+    if push.profile is None:
+        raise RunError(f"{p.material}: the push did not end in {MAX_TICKS} ticks")
+    return push.profile
+
+
+def _probe_point() -> np.ndarray:
+    """Where the probing leg's first probe lands from the start stance on flat ground."""
+    walk = runner.prepare(runner.RunSpec(testbed="flat"))
+    return walk.ledger.primary_target(LEG, walk.robot.feet_xy())
 
 
 def robot_state(robot: Robot) -> dict[str, Any]:
@@ -202,135 +215,134 @@ def restore_robot_state(robot: Robot, state: dict[str, Any]) -> None:
         setattr(robot, k, copy.deepcopy(v))
 
 
-class _PosedWorld:
-    """One PyBullet world with the robot posed over the probe point, and its snapshot."""
+class PosedWorld:
+    """One world of `backend` with the robot posed over the probe point, and its snapshot."""
 
     def __init__(
-        self, point_xy: np.ndarray, base: Material, materials: dict[str, Material]
+        self, backend: str, point_xy: np.ndarray, base: Material, materials: dict[str, Material]
     ) -> None:
         testbed = probe_testbed(point_xy, base, materials)
-        self.walk = runner.prepare(runner.RunSpec(testbed=testbed, backend="pybullet"))
+        self.walk = runner.prepare(runner.RunSpec(testbed=testbed, backend=backend))
         self.robot = self.walk.robot
         self.backend = self.walk.backend
-        self.saved: tuple[Any, dict[str, Any], int, np.ndarray] | None = None
+        saved: list[tuple[Any, dict[str, Any], int, np.ndarray]] = []
 
         def at_push(i: int, point: np.ndarray) -> None:
-            self.saved = (self.backend.snapshot(), robot_state(self.robot), i, point)
+            saved.append((self.backend.snapshot(), robot_state(self.robot), i, point))  # type: ignore[attr-defined]
 
-        posed = _PosedHere(leg=LEG)
-        posed.at_push = at_push
-        ticker = Ticker(posed, self.robot, detector=ThresholdDetector())
+        ticker = Ticker(PoseOverProbe(LEG, at_push), self.robot)
         try:
-            for _ in range(MAX_TICKS):
-                ticker.tick()
-                if self.saved is not None:
-                    break
+            ticker.run(MAX_TICKS)
         except BaseException:
             self.backend.close()
             raise
-        if self.saved is None:
+        if not saved:
             self.backend.close()
-            raise RunError(f"{LEG}: the probe never reached its push (pybullet)")
-        self.snap, self.state, self.index, self.point = self.saved
+            raise RunError(f"{LEG}: the probe never reached its push ({backend})")
+        self.snap, self.state, self.index, self.point = saved[0]
 
     def restore(self) -> None:
-        """Back to the posed state: PyBullet, the backend's Python state, the Robot facade."""
-        self.backend.restore(self.snap)
+        """Back to the posed state: the backend (its snapshot) and the Robot facade."""
+        self.backend.restore(self.snap)  # type: ignore[attr-defined]
         restore_robot_state(self.robot, self.state)
 
     def close(self) -> None:
         self.backend.close()
 
 
-class PyBulletProber:
-    """Probe after probe on PyBullet, each from the same posed state (the fast path).
+class Prober:
+    """Probe after probe on one backend, each from the same posed state (the fast path).
 
-    The robot is posed once per kind of tile (a collapsible tile is dynamic and held by a
-    constraint, a non-collapsible one is static, and a tile cannot change kind), exactly as
-    ProbeStep poses it, and the simulation is snapshotted where the push would begin. Each
-    probe restores that snapshot, gives the region the probe's scaled material
-    (`PyBulletBackend.set_region_material`) and runs only `ProbeStep.push`; the label is
-    PyBullet's ground truth (was the tile released). The tile is not touched before the push,
-    so posing over it does not depend on its material: on a fixed tile a probe here gives
-    bit-identically the features of a whole ProbeStep on a world built for its material
+    The robot is posed over a wooden tile exactly as ProbeStep poses it, and the backend
+    snapshotted where the push would begin. Each probe restores that snapshot, gives the
+    region the probe's scaled material and runs only the push; the label is the backend's
+    ground truth (did the region give way). A backend that cannot turn a tile into another
+    kind (PyBullet: a collapsible tile is a dynamic body held by a constraint, a fixed one
+    is static) refuses with ValueError, and probes of that kind get a world of their own,
+    posed over styrofoam. The tile is not touched before the push, so on PyBullet posing
+    over it does not depend on its material: on a fixed tile a probe here gives
+    bit-identically the features of a whole probe on a world built for its material
     (`probe_full`); on a held tile they differ a little (the restore's fresh holding
     constraint, `PyBulletBackend.restore`: 21 probes, every label the same, max force within
-    1.7 N, displacements within 0.4 mm). About 0.5 s a probe against 3.4 s.
+    1.7 N, displacements within 0.4 mm). On PyBullet about 0.5 s a probe against 3.4 s.
+    (On the kinematic robot a foot waiting just over a soft tile already touches it, so
+    there the posing material matters a little: every kind is posed over wood.)
     """
 
-    def __init__(self, materials: dict[str, Material] | None = None) -> None:
+    def __init__(self, backend: str = "kinematic", materials: dict[str, Material] | None = None):
+        backend_table.require(backend, *NEEDS, purpose="probe datasets")
+        self.backend = backend
         self.materials = materials or load_materials()
-        robot, ledger, _ = make_robot("flat")
-        self.point_xy = ledger.primary_target(LEG, robot.feet_xy())
-        self.step = ProbeStep(leg=LEG)
-        self._worlds: dict[bool, _PosedWorld] = {}
+        self.point_xy = _probe_point()
+        self._worlds: dict[str, PosedWorld] = {}
+        #: The posing material that probes of each kind (collapsible or not) start from.
+        self._home: dict[bool, str] = {}
 
-    def world(self, collapsible: bool) -> _PosedWorld:
-        """The posed world for a collapsible (or a fixed) tile, posed on first use."""
-        if collapsible not in self._worlds:
-            base = self.materials[POSE_MATERIALS[collapsible]]
-            self._worlds[collapsible] = _PosedWorld(self.point_xy, base, self.materials)
-        return self._worlds[collapsible]
+    def world(self, pose_material: str) -> PosedWorld:
+        """The world posed over a tile of `pose_material`, posed on first use."""
+        if pose_material not in self._worlds:
+            base = self.materials[pose_material]
+            self._worlds[pose_material] = PosedWorld(
+                self.backend, self.point_xy, base, self.materials
+            )
+        return self._worlds[pose_material]
+
+    def world_for(self, material: Material) -> PosedWorld:
+        """A posed world restored to its snapshot, its tile given `material`."""
+        kind = material.collapsible
+        for name in (self._home.get(kind, "wood"), POSE_MATERIALS[kind]):
+            w = self.world(name)
+            w.restore()
+            try:
+                w.backend.set_region_material(0, material)  # type: ignore[attr-defined]
+            except ValueError:  # this backend's tiles cannot change kind
+                continue
+            self._home[kind] = name
+            return w
+        raise RunError(f"{self.backend}: cannot give the probed tile {material.name!r}")
+
+    def push(self, p: ProbeParams) -> tuple[ProbeProfile, bool]:
+        """Probe `p` from the posed state: the profile as measured (no noise added), and
+        whether the region gave way."""
+        w = self.world_for(scaled_material(self.materials[p.material], p))
+        profile = run_push(w.robot, w.index, w.point, p)
+        truth = ground_truth(w.backend)
+        assert truth is not None
+        return profile, bool(truth.collapses)
 
     def probe(self, p: ProbeParams) -> ProbeRow:
-        material = scaled_material(self.materials[p.material], p)
-        w = self.world(material.collapsible)
-        w.restore()
-        w.backend.set_region_material(0, material)
-        profile = run_push(self.step, w.robot, w.index, w.point, p)
-        return ProbeRow(p, bool(w.backend.truth().collapses), noisy_features(profile, p))
+        """Probe `p`: its dataset row (noise on the force samples, label from ground truth)."""
+        profile, collapsed = self.push(p)
+        return ProbeRow(p, collapsed, noisy_features(profile, p))
 
     def close(self) -> None:
-        """Disconnect every PyBullet world this prober made."""
+        """Release every world this prober made."""
         for w in self._worlds.values():
             w.close()
         self._worlds.clear()
 
-    def __enter__(self) -> PyBulletProber:
+    def __enter__(self) -> Prober:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-class _AimedProbe(ProbeStep):
-    """ProbeStep pushing to a given target force instead of the robot's own."""
-
-    target_force = 0.0
-
-    def push(self, i, point, f_target, profile):  # type: ignore[override]
-        return (yield from super().push(i, point, self.target_force, profile))
-
-
-class _Recorder:
-    """A detector that keeps the profile it was shown (and answers like the threshold rule)."""
-
-    def __init__(self) -> None:
-        self.profile: ProbeProfile | None = None
-
-    def decide(self, profile: ProbeProfile) -> Decision:
-        self.profile = profile
-        return ThresholdDetector().decide(profile)
-
-
 def probe_full(p: ProbeParams, backend: str, materials: dict[str, Material]) -> ProbeRow:
-    """One whole ProbeStep (posing included) on a fresh `backend` world for this probe."""
-    robot, ledger, _ = make_robot("flat")
-    point = ledger.primary_target(LEG, robot.feet_xy())
-    testbed = probe_testbed(point, scaled_material(materials[p.material], p), materials)
+    """One whole probe (posing included) on a fresh `backend` world for this probe."""
+    backend_table.require(backend, Capability.GROUND_TRUTH, purpose="probe datasets")
+    testbed = probe_testbed(_probe_point(), scaled_material(materials[p.material], p), materials)
     walk = runner.prepare(runner.RunSpec(testbed=testbed, backend=backend))
-    rec = _Recorder()
-    step = _AimedProbe(leg=LEG)
-    step.target_force = p.target_force
-    ticker = Ticker(step, walk.robot, detector=rec)
+    probe = FullProbe(LEG, p.target_force, ThresholdDetector())
+    ticker = Ticker(probe, walk.robot)
     try:
         ticker.run(MAX_TICKS)
-        truth = walk.backend.truth()
+        truth = ground_truth(walk.backend)
     finally:
         walk.backend.close()
-    if rec.profile is None:
+    if probe.profile is None or truth is None:
         raise RunError(f"{p.material}: {backend}: the probe did not finish")
-    return ProbeRow(p, bool(truth.collapses), noisy_features(rec.profile, p))
+    return ProbeRow(p, bool(truth.collapses), noisy_features(probe.profile, p))
 
 
 #: Probes per task handed to a worker process: small enough for a smooth progress bar and an
@@ -339,12 +351,12 @@ CHUNK = 10
 
 #: This process's probers, one per backend, made on first use (a worker keeps its posed
 #: worlds for every chunk it is given).
-_PROBERS: dict[str, KinematicProber | PyBulletProber] = {}
+_PROBERS: dict[str, Prober] = {}
 
 
-def _prober(backend: str) -> KinematicProber | PyBulletProber:
+def _prober(backend: str) -> Prober:
     if backend not in _PROBERS:
-        _PROBERS[backend] = KinematicProber() if backend == "kinematic" else PyBulletProber()
+        _PROBERS[backend] = Prober(backend)
     return _PROBERS[backend]
 
 
@@ -363,26 +375,21 @@ def generate(
 ) -> list[ProbeRow]:
     """Run every probe of `plan` on `backend`; rows in plan order, the same for any `workers`.
 
-    Every probe starts from the same posed state (`KinematicProber`, `PyBulletProber`), so a
-    row does not depend on which probes ran before it in a worker: the plan is cut into
-    chunks of `CHUNK` probes, `workers` processes take them as they come, and the rows are
-    put back in plan order. `progress(k)` is called with the number of probes done so far.
-    `fast=False` runs each PyBullet probe as a whole ProbeStep on a fresh world
-    (`probe_full`, about seven times slower), in this process: the reference the fast path
-    is checked against.
+    Every probe starts from the same posed state (`Prober`), so a row does not depend on
+    which probes ran before it in a worker: the plan is cut into chunks of `CHUNK` probes,
+    `workers` processes take them as they come, and the rows are put back in plan order.
+    `progress(k)` is called with the number of probes done so far.
+    `fast=False` runs each probe as a whole probe on a fresh world (`probe_full`, about seven
+    times slower on PyBullet), in this process: the reference the fast path is checked
+    against.
     """
-    if backend not in BACKENDS:
-        raise RunError(f"unknown backend {backend!r} (available: {', '.join(BACKENDS)})")
-    if backend == "pybullet" and not fast:
+    if not fast:
         materials = load_materials()
         return list(_each(lambda p: probe_full(p, backend, materials), plan, progress))
+    backend_table.require(backend, *NEEDS, purpose="probe datasets")
     if workers <= 1 or len(plan) <= CHUNK:
-        prober = KinematicProber() if backend == "kinematic" else PyBulletProber()
-        try:
+        with Prober(backend) as prober:
             return list(_each(prober.probe, plan, progress))
-        finally:
-            if isinstance(prober, PyBulletProber):
-                prober.close()
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 

@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bt_probe.errors import RunError
+from bt_probe.files import atomic
 
 OUTCOMES = ("crossed", "stopped", "fell", "timeout", "fault")
 
@@ -50,34 +46,11 @@ class RunResult:
         return asdict(self)
 
 
-def prepare_out_dir(out: Path) -> None:
-    """Refuse an output directory that holds something other than an earlier run."""
-    if out.exists() and not out.is_dir():
-        raise RunError(f"{out}: exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / "result.json").exists():
-        raise RunError(f"{out}: not empty and not a bt_probe run directory; choose another --out")
-
-
 def write_run(out: Path, files: dict[str, Any]) -> Path:
     """Write `files` (name -> JSON-able data) into `out` at once: into a sibling temporary
     directory first, then swapped in, so a crash never leaves a half-written run."""
-    prepare_out_dir(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run directory is not
-    try:
+    atomic.claim_dir(out, "result.json", "run", force=True)  # never a directory of other things
+    with atomic.directory(out) as tmp:
         for name, data in files.items():
-            (tmp / name).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-        if out.exists():
-            old = out.with_name(f".{out.name}.old-{os.getpid()}")
-            out.rename(old)
-            tmp.rename(out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            (tmp / name).write_text(atomic.json_text(data), encoding="utf-8")
     return out / "result.json"

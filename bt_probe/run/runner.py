@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,18 +21,18 @@ import py_trees
 from py_trees.common import Status
 
 from bt_probe.bt.loader import load_tree
-from bt_probe.errors import RunError
 from bt_probe.model.robot_description import RobotDescription, load_robot
 from bt_probe.model.testbed import Testbed, load_testbed
-from bt_probe.robot.backend import Backend, BackendFault
+from bt_probe.robot import backend_table
+from bt_probe.robot.backend import Backend, BackendFault, Capability, ground_truth, has
 from bt_probe.robot.facade import Robot
 from bt_probe.run.result import Alert, RunResult
+from bt_probe.run.tick import tick
 from bt_probe.walk import blackboard_schema as bb
 from bt_probe.walk.footholds import FootholdLedger
 from bt_probe.walk.gait import start_pose
 from bt_probe.walk.geometry import stability_margin
-
-BACKENDS = ("kinematic", "pybullet", "servo")
+from bt_probe.walk.records import FootholdRecord, ProbeRecord
 
 
 @dataclass(frozen=True)
@@ -47,63 +47,39 @@ class RunSpec:
     max_time: float = 1200.0
     gait: str | None = None
     stance: str | None = None
-    gui: bool = False
     #: Shift of the start pose (m, world x and y) from the testbed's, e.g. a seeded jitter.
     start_offset: tuple[float, float] = (0.0, 0.0)
-    #: The servo backend's serial port (e.g. /dev/ttyUSB0, or the emulator's pty) and baud.
-    port: str | None = None
-    baud: int = 1_000_000
-    #: Servo backend: survey the servos without writing anything; never walk (`dry_run`).
-    dry_run: bool = False
-    #: Servo backend: time (s) allowed beyond a bus exchange's wire time before it times out.
-    bus_margin: float = 0.010
-    #: Servo backend: the servos' bus watchdog (s): torque drops when the bus is this quiet.
-    bus_watchdog: float = 0.1
+    #: The backend's settings by option name (its `OPTIONS`), e.g. {"port": "/dev/ttyUSB0"}
+    #: for the servos or {"gui": True} for PyBullet; what is not given takes its default.
+    #: Given as a mapping; kept as sorted (name, value) pairs so that a spec is hashable.
+    backend_options: Mapping[str, Any] | tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        pairs = dict(self.backend_options).items()
+        object.__setattr__(self, "backend_options", tuple(sorted(pairs)))
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The backend's settings as a dict."""
+        return dict(self.backend_options)
 
 
 def make_backend(
-    name: str,
-    testbed: Testbed | None,
-    seed: int,
-    gui: bool = False,
-    *,
-    port: str | None = None,
-    baud: int = 1_000_000,
-    dry_run: bool = False,
-    bus_margin: float = 0.010,
-    bus_watchdog: float = 0.1,
+    name: str, testbed: Testbed | None, seed: int, options: Mapping[str, Any] | None = None
 ) -> Backend:
-    """A backend by name (imported here: only the runner joins backends to the walk)."""
-    if name == "servo":
-        from bt_probe.backends.servo import ServoBackend
-
-        if not port:
-            raise RunError("the servo backend needs a serial port (--port, e.g. /dev/ttyUSB0)")
-        return ServoBackend(
-            port, baud=baud, dry_run=dry_run, timeout_margin=bus_margin, watchdog=bus_watchdog
-        )
-    assert testbed is not None, f"the {name} backend needs a testbed"
-    if name == "kinematic":
-        from bt_probe.backends.kinematic import KinematicBackend
-
-        return KinematicBackend(testbed, seed=seed)
-    if name == "pybullet":
-        from bt_probe.backends.pybullet_sim import PyBulletBackend
-
-        return PyBulletBackend(testbed, seed=seed, gui=gui)
-    raise RunError(f"unknown backend {name!r} (available: {', '.join(BACKENDS)})")
+    """A backend by name from the backend table (`bt_probe.robot.backend_table`)."""
+    return backend_table.create(name, testbed, seed, options)
 
 
 def dry_run(spec: RunSpec) -> tuple[bool, str]:
-    """Survey the robot's servos without writing anything (`bt-probe run --dry-run`).
+    """Survey the robot's hardware without writing anything (`bt-probe run --dry-run`).
 
-    Returns whether every servo is ready, and the report (one line per servo)."""
-    if spec.backend != "servo":
-        raise RunError("--dry-run checks the servos: use it with --backend servo --port PORT")
+    Returns whether every part (servo) is ready, and the report (one line per servo)."""
+    entry = backend_table.require(spec.backend, Capability.SURVEY, purpose="--dry-run")
     desc = load_robot(spec.robot)
-    backend = make_backend("servo", None, spec.seed, port=spec.port, baud=spec.baud, dry_run=True)
+    backend = entry.create(None, spec.seed, spec.options)
     survey = backend.survey(desc)  # type: ignore[attr-defined]
-    return survey.ok, survey.text()
+    return bool(survey.ok), str(survey.text())
 
 
 class AlertLog:
@@ -171,17 +147,7 @@ def prepare(
     if backend_factory is not None:
         backend = backend_factory(testbed)
     else:
-        backend = make_backend(
-            spec.backend,
-            testbed,
-            spec.seed,
-            spec.gui,
-            port=spec.port,
-            baud=spec.baud,
-            dry_run=spec.dry_run,
-            bus_margin=spec.bus_margin,
-            bus_watchdog=spec.bus_watchdog,
-        )
+        backend = make_backend(spec.backend, testbed, spec.seed, spec.options)
     robot = Robot(desc, backend)
     ledger = FootholdLedger.start(desc, feet, body.yaw, direction, stance)
     bb.seed(
@@ -239,14 +205,12 @@ def run(
     limits_by_leg = ledger.limits
     try:
         while True:
-            tree.tick()
+            t = robot.time  # when this period's commands go out
+            tick(tree, robot)
             tick_statuses.append("".join(_LETTER[n.status] for n in nodes))
-            robot.apply()
-            t = robot.time
             for i in range(robot.n):
                 bad = robot.ik_error[i] > 2e-3
                 alerts.check("workspace", robot.names[i], bad, t, robot.ik_error[i], 2e-3)
-            robot.step()
             if on_tick is not None:
                 on_tick(walk)
             t = robot.time
@@ -257,7 +221,7 @@ def run(
             stance = np.flatnonzero(robot.stance)
             if len(stance) >= 3:
                 margins.append(stability_margin(robot.body.xy, robot.feet[stance, :2]))
-            truth = walk.backend.truth()
+            truth = ground_truth(walk.backend)
             if truth is not None and truth.fell:
                 alerts.check("fall", None, True, t)
                 outcome, reason = "fell", truth.fell
@@ -285,8 +249,8 @@ def run(
         alerts.check("fault", fault.leg, True, t)
     except KeyboardInterrupt:
         walk.backend.safe_stop()
-        if walk.backend.name != "servo":
-            raise
+        if has(walk.backend, Capability.GROUND_TRUTH):
+            raise  # a simulation is simply interrupted
         # on the robot a Ctrl-C is the operator's stop: keep the record of the walk
         outcome, reason = "fault", "interrupted (Ctrl-C)"
         backend_fault = BackendFault(reason, time=robot.time).to_dict()
@@ -296,8 +260,8 @@ def run(
             bar.close()
         tree.interrupt()
         walk.backend.close()
-    probes: list[dict] = py_trees.blackboard.Blackboard.get(bb.PROBES)
-    truth = walk.backend.truth()
+    probes: list[ProbeRecord] = py_trees.blackboard.Blackboard.get(bb.PROBES)
+    truth = ground_truth(walk.backend)
     encountered = detected = None
     if truth is not None:
         events = truth.collapses
@@ -326,8 +290,8 @@ def run(
         "robot": walk.desc.name,
         "gait": ledger.direction,
         "stance": ledger.stance,
-        "probes": probes,
-        "footholds": ledger.summary(),
+        "probes": [p.to_json() for p in probes],
+        "footholds": [f.to_json() for f in ledger.summary()],
         "collapses": [e.__dict__ for e in truth.collapses] if truth else None,
         "final_stability_margin_m": _r(margins[-1]) if margins else None,
         "detectors": _detectors(nodes),
@@ -344,15 +308,9 @@ def run(
 _LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
 
 
-def _detected(event: Any, probes: list[dict]) -> bool:
+def _detected(event: Any, probes: list[ProbeRecord]) -> bool:
     """A true collapse counts as detected when a probe by that leg spanning it said so."""
-    return any(
-        p["leg"] == event.leg
-        and p["collapsed"]
-        and p["t_start"] - 1e-6 <= event.time
-        and event.time <= p["t_end"] + 1e-6
-        for p in probes
-    )
+    return any(p.leg == event.leg and p.collapsed and p.spans(event.time) for p in probes)
 
 
 def _detectors(nodes: list[Any]) -> list[dict]:
@@ -424,3 +382,78 @@ def summary_line(result: RunResult, record: dict, path: Path | None = None) -> s
     if path is not None:
         line += f" -> {path}"
     return line
+
+
+@dataclass(frozen=True)
+class WalkRun:
+    """A finished walk: its result (result.json), record (record.json), per-tick statuses
+    (ticks.json), and the run directory it was written to (None when not written)."""
+
+    result: RunResult
+    record: dict[str, Any]
+    ticks: dict[str, Any]
+    path: Path | None = None
+
+    @property
+    def outcome(self) -> str:
+        return self.result.outcome
+
+    @property
+    def probes(self) -> list[ProbeRecord]:
+        """Every probe of the walk, in order."""
+        return [ProbeRecord.from_json(p) for p in self.record["probes"]]
+
+    @property
+    def footholds(self) -> list[FootholdRecord]:
+        """Every foothold of the walk: where, tested to what force, by whom."""
+        return [FootholdRecord.from_json(f) for f in self.record["footholds"]]
+
+    def write(self, out: str | Path, force: bool = False) -> WalkRun:
+        """Write the run directory `out` whole (refusing an earlier run unless `force`)."""
+        from bt_probe.files import atomic
+        from bt_probe.run.result import write_run
+
+        out = Path(out)
+        atomic.claim_dir(out, "result.json", "run", force=force)
+        files = {"result.json": self.result.to_dict(), "record.json": self.record}
+        write_run(out, {**files, "ticks.json": self.ticks})
+        return WalkRun(self.result, self.record, self.ticks, out)
+
+
+def run_walk(
+    tree: str | Path = "probe_walk",
+    testbed: str | Path | Testbed = "experiment-a",
+    *,
+    robot: str | Path = "hexapod",
+    backend: str = "kinematic",
+    seed: int = 0,
+    max_time: float = 1200.0,
+    gait: str | None = None,
+    stance: str | None = None,
+    out: str | Path | None = None,
+    force: bool = False,
+    progress: bool = False,
+    detector: Any = None,
+    **backend_options: Any,
+) -> WalkRun:
+    """Walk `robot` across `testbed` with `tree` on `backend`, as `bt-probe run` does.
+
+    Trees, robots and testbeds are shipped names or file paths (a testbed may also be a
+    `Testbed`); `backend_options` are the backend's settings (e.g. `port="/dev/ttyUSB0"` for
+    the servos, `gui=True` for PyBullet). With `out` the run directory is written there.
+    `detector` replaces every ProbeStep's collapse detector. Raises `BtProbeError` (one line,
+    naming the file and key) on bad input."""
+    spec = RunSpec(
+        tree=str(tree),
+        robot=str(robot),
+        testbed=testbed if isinstance(testbed, Testbed) else str(testbed),
+        backend=backend,
+        seed=seed,
+        max_time=max_time,
+        gait=gait,
+        stance=stance,
+        backend_options=backend_options,
+    )
+    result, record = run(spec, progress=progress, detector=detector)
+    done = WalkRun(result, record, record.pop("ticks"))
+    return done if out is None else done.write(out, force=force)

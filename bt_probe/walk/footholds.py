@@ -16,6 +16,7 @@ import numpy as np
 
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.walk.gait import lead_distances, leaders, leg_roles
+from bt_probe.walk.records import FootholdRecord
 
 
 @dataclass
@@ -129,16 +130,16 @@ class FootholdLedger:
         self.on[leg] = foothold_id
         self.spot[leg] = np.asarray(spot, dtype=float)[:2].copy()
 
-    def summary(self) -> list[dict]:
-        """Footholds as plain data for the run record."""
+    def summary(self) -> list[FootholdRecord]:
+        """Every foothold, as the run record keeps it."""
         return [
-            {
-                "id": f.id,
-                "x": round(float(f.xy[0]), 4),
-                "y": round(float(f.xy[1]), 4),
-                "state": f.state,
-                "limit_n": None if math.isinf(f.limit) else round(f.limit, 2),
-                "probed_by": f.probed_by,
-            }
+            FootholdRecord(
+                id=f.id,
+                x=round(float(f.xy[0]), 4),
+                y=round(float(f.xy[1]), 4),
+                state=f.state,  # type: ignore[arg-type]
+                limit_n=None if math.isinf(f.limit) else round(f.limit, 2),
+                probed_by=f.probed_by,
+            )
             for f in self.footholds
         ]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bt_probe.errors import RunError
-from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.kinematics import IK_SOLVE_TOLERANCE, LegKinematics
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
@@ -111,7 +111,6 @@ def start_pose(
     here, so the walk's first command holds the pose the robot already stands in. Raises
     RunError when a foot would stand off the platform (the runner's own check).
     """
-    from bt_probe.robot.facade import IK_SOLVE_TOLERANCE  # here: the facade (and scipy) load lazily
 
     direction = gait or desc.gait.default
     kind = stance or desc.gait.stance

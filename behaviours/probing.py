@@ -1,0 +1,219 @@
+"""The pieces a probing step is made of (Sec. III-IV, VI-B), to compose into behaviours.
+
+ProbeStep is these pieces in order; dataset generation and any new probing behaviour
+compose the same pieces rather than copy or subclass it:
+
+1. `probe_target`: where this leg probes (its primary foothold, or the alternative).
+2. `pose_for_probe`: CoM to the support polygon's centroid, then to the favourable point
+   of the allowable region (Eq. 1), with the probing foot still standing.
+3. `reachable`, `lift_over`: refuse a point the leg cannot reach, else bring the foot over it.
+4. `target_force`, `push`: push down along gravity, hold, and return the force/displacement
+   profile.
+5. `decide`: the detector's decision, and whether the push tested the foothold at all.
+6. `stand_on` or `lift_clear`: put weight on a foothold that held, or lift off one that did
+   not.
+
+`probe_record` turns a probe into the `ProbeRecord` the run keeps. Every move is a generator
+over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoeuvres`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass
+
+import numpy as np
+from py_trees.common import Status
+
+from bt_probe.collapse.profile import Decision, Detector, ProbeProfile
+from bt_probe.walk.force_model import max_load
+from bt_probe.walk.geometry import favourable_point, support_polygon
+from bt_probe.walk.records import ProbeOutcome, ProbeRecord
+
+from .manoeuvres import Task, Walker, on_ground
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What a probe showed: the detector's decision, the outcome, and the largest force."""
+
+    decision: Decision
+    outcome: ProbeOutcome
+    max_force: float
+
+    @property
+    def held(self) -> bool:
+        return self.outcome == "held"
+
+
+def probe_target(w: Walker, leg: str, foothold: str = "primary") -> np.ndarray:
+    """The probe point (world xy) of `leg`: its primary foothold or the alternative behind."""
+    r, ledger = w.robot, w.ledger
+    if ledger.is_leader(leg):
+        primary = ledger.primary_target(leg, r.feet_xy())
+    else:
+        found = ledger.follower_target(leg)
+        if found is None:
+            raise RuntimeError(f"{leg}: no foothold ahead to probe")
+        primary = found[0]
+    return ledger.alternative_target(primary) if foothold == "alternative" else primary
+
+
+def pose_for_probe(w: Walker, index: int, target_xy: np.ndarray) -> Task:
+    """Pose the body so that the other legs can carry the robot while leg `index` probes.
+
+    First to the centroid of the support polygon without the leg (posing starts statically
+    stable), then to the favourable point nearest `target_xy`. The allowable region takes
+    the leg's workspace disc around the probe point (Eq. 1) and, since the foot stands where
+    it is until the posing ends, around that foot too. FAILURE when the other legs cannot
+    hold the robot (no positive stability margin)."""
+    r = w.robot
+    legs = w.support(exclude=[index])
+    centres, radii = w.workspace(r.feet)
+    yield from w.pose_to(w.centroid_goal(legs, centres, radii), w.limits(legs, centres, radii))
+
+    feet = r.feet.copy()
+    feet[index] = on_ground(target_xy)
+    centres, radii = w.workspace(feet)
+    here_c, here_r = w.workspace(r.feet)
+    centres, radii = np.vstack([centres, here_c[index]]), np.append(radii, here_r[index])
+    lim = w.limits(legs, centres, radii)
+    goal = favourable_point(target_xy, support_polygon(r.feet[legs, :2]), centres, radii)
+    if goal is not None:
+        yield from w.pose_to(goal, lim)
+    return Status.SUCCESS if w.margin(legs) > 0.0 else Status.FAILURE
+
+
+def above(w: Walker, point: np.ndarray) -> np.ndarray:
+    """Where the foot waits before a push: the probe clearance over `point`."""
+    return point + np.array([0.0, 0.0, w.robot.desc.motion.probe_clearance])
+
+
+def reachable(w: Walker, index: int, point: np.ndarray) -> bool:
+    """Whether leg `index` can reach over `point` and push down to the probe depth there."""
+    bottom = point - np.array([0.0, 0.0, w.robot.desc.motion.probe_depth])
+    return w.robot.reachable(index, above(w, point)) and w.robot.reachable(index, bottom)
+
+
+def lift_over(w: Walker, index: int, point: np.ndarray) -> Task:
+    """Lift foot `index` and bring it to wait over `point` (over-torque avoidance: only
+    after the body is posed)."""
+    return w.swing(index, above(w, point))
+
+
+def target_force(w: Walker, index: int, target_xy: np.ndarray) -> float:
+    """How hard to push: what the posed CoM lets this leg carry (a fraction of it), capped."""
+    r = w.robot
+    m = r.desc.motion
+    legs = w.support(exclude=[index])
+    support_feet = np.vstack([r.feet[legs, :2], target_xy])
+    capacity = max_load(r.body.xy, support_feet, r.weight, len(legs))
+    return min(m.probe_force, m.probe_load_fraction * capacity)
+
+
+def push(
+    w: Walker, index: int, point: np.ndarray, force: float
+) -> Generator[None, None, ProbeProfile]:
+    """Lower foot `index` onto `point` and push along gravity; return the recorded profile.
+
+    Pushing stops at `force`, at the probe depth, or when the force has levelled off (the
+    body starts to lift off the other feet before the target is reached: pushing on would
+    only lift it further). Then the foot holds for the hold time. Displacement is measured
+    from where the foot first touched (`ProbeProfile.contact_z`; None if it never did)."""
+    r = w.robot
+    m = r.desc.motion
+    profile = ProbeProfile()
+    contact_z: float | None = None
+    bottom = point[2] - m.probe_depth
+    t_hold: float | None = None
+    peak, t_peak = 0.0, r.time
+    t_last = r.time
+    while True:
+        yield
+        load = float(r.loads[index])
+        z = float(r.feet_measured[index, 2])
+        if contact_z is None and load >= m.contact_force:
+            contact_z = z
+        if contact_z is not None:
+            profile.add(r.time, load, contact_z - z)
+        if load > peak * (1.0 + m.probe_plateau_rise):
+            peak, t_peak = load, r.time
+        if t_hold is None:
+            at_force = contact_z is not None and load >= force
+            levelled = (
+                contact_z is not None
+                and load >= (1.0 - m.probe_plateau_rise) * peak
+                and r.time - t_peak >= m.probe_plateau_time
+            )
+            if at_force or levelled or r.feet[index, 2] <= bottom:
+                t_hold = r.time
+            else:
+                # the backend's own period, which may differ from the nominal one
+                step = m.probe_speed * max(r.time - t_last, 0.0)
+                r.set_foot(index, r.feet[index] - np.array([0.0, 0.0, step]))
+        elif r.time - t_hold >= m.probe_hold:
+            profile.contact_z = contact_z
+            return profile
+        t_last = r.time
+
+
+def decide(detector: Detector, profile: ProbeProfile, force: float, min_fraction: float) -> Verdict:
+    """The detector's decision on `profile`. A push that held but stopped short of
+    `min_fraction` of its target `force` (it levelled off: the leg or the body gave out
+    first) has not tested the foothold for the load it would carry: outcome "untested"."""
+    decision = detector.decide(profile)
+    fmax = profile.max_force
+    short = not decision.collapsed and fmax < min_fraction * force
+    outcome: ProbeOutcome = "collapsed" if decision.collapsed else "untested" if short else "held"
+    return Verdict(decision, outcome, fmax)
+
+
+def stand_on(w: Walker, index: int, point: np.ndarray) -> Task:
+    """Lower the probing foot onto `point` at the probe speed and stand on it."""
+    r = w.robot
+    yield from w.move_foot(
+        index, np.array([r.feet[index].copy(), point]), r.desc.motion.probe_speed
+    )
+    w.land(index, point)
+    return Status.SUCCESS
+
+
+def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
+    """Lift the probing foot back up over `point`, off a foothold that did not hold."""
+    return w.move_foot(index, np.array([w.robot.feet[index].copy(), above(w, point)]))
+
+
+def probe_record(
+    w: Walker,
+    leg: str,
+    foothold: str,
+    xy: np.ndarray,
+    force: float,
+    verdict: Verdict | None = None,
+    profile: ProbeProfile | None = None,
+    outcome: ProbeOutcome | None = None,
+) -> ProbeRecord:
+    """The run's record of one probe of `xy` to `force`, ending now: from the push's first
+    contact (`profile`) or now, the verdict's outcome unless `outcome` says otherwise
+    (`verdict` None: nothing was pushed, e.g. "unreachable")."""
+    r = w.robot
+    others = r.feet[w.support(exclude=[r.index(leg)]), :2]
+    farthest = float(np.linalg.norm(others - xy, axis=1).max()) if len(others) else 0.0
+    d = verdict.decision if verdict else None
+    t_start = profile.time[0] if profile is not None and profile.time else r.time
+    return ProbeRecord(
+        leg=leg,
+        foothold=foothold,
+        x=round(float(xy[0]), 4),
+        y=round(float(xy[1]), 4),
+        t_start=round(t_start, 4),
+        t_end=round(r.time, 4),
+        target_force_n=round(force, 3),
+        features=[round(float(v), 5) + 0.0 for v in d.features] if d else [],
+        collapsed=bool(d and d.collapsed),
+        outcome=outcome or (verdict.outcome if verdict else "untested"),
+        probability=d.probability if d else None,
+        detector=d.detector if d else None,
+        com_to_probe_m=round(float(np.linalg.norm(r.body.xy - xy)), 4),
+        farthest_support_m=round(farthest, 4),
+    )

@@ -1,0 +1,175 @@
+"""What every `bt-probe` command shares: the parser, exit statuses, run directories, backends.
+
+A user's mistake (a bad file, an unknown name, a wrong option) is one line on stderr and exit
+status 2, never a traceback. Importing this module loads nothing numerical: `validate`,
+`render` and `nodes` stay light.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import logging
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NoReturn
+
+from bt_probe.errors import RunError
+
+#: What the exit status of a walk says (also printed by `bt-probe --help`).
+EXIT_STATUS = {
+    "crossed": 0,
+    "stopped": 1,  # stopped itself safely before the goal (both footholds collapsed)
+    "usage": 2,  # bad input or usage: nothing was run
+    "fell": 3,
+    "timeout": 4,
+    "fault": 5,  # the robot or a backend failed (a servo fault, Ctrl-C on hardware)
+}
+EXIT_HELP = (
+    "exit status: 0 crossed · 1 stopped (safe, goal not reached) · 2 bad input or usage\n"
+    "             3 fell · 4 timeout · 5 fault (robot or backend) · 130 interrupted"
+)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2) and defaults shown in --help."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", Formatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Shows each option's default, unless its help already says it or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "%(default)" in text or "default" in text.lower():
+            return text
+        if action.default in (None, False, argparse.SUPPRESS, []) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
+def setup_logging(verbosity: int) -> None:
+    """Configure logging once for the whole command: -v info, -vv debug, -q errors only."""
+    level = {-1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(
+        max(-1, min(verbosity, 2)), logging.DEBUG
+    )
+    logging.basicConfig(level=level, format="bt-probe: %(levelname)s: %(name)s: %(message)s")
+
+
+# -- output directories ------------------------------------------------------------------
+
+
+def add_out(parser: argparse.ArgumentParser, what: str, default: str | None) -> None:
+    """`--out DIR` (`default` None: required) and `--force` to replace an earlier one."""
+    if default is None:
+        parser.add_argument("--out", type=Path, required=True, help=f"directory for the {what}")
+    else:
+        parser.add_argument(
+            "--out",
+            type=Path,
+            default=None,
+            help=f"directory for the {what} (default: {default}, a new one each time)",
+        )
+    parser.add_argument("--force", action="store_true", help=f"replace an earlier {what} in --out")
+
+
+def default_run_dir(*parts: str) -> Path:
+    """runs/<UTC time>-<parts>: a directory of its own for every run not given --out."""
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+    slug = "-".join(re.sub(r"[^A-Za-z0-9_.]+", "_", Path(p).stem) for p in parts if p)
+    base = Path("runs") / f"{stamp}-{slug}"
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{base.name}-{k}")
+    return out
+
+
+# -- backends ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Flag:
+    dest: str
+    option: Any  # BackendOption
+    owners: tuple[str, ...]
+
+
+_FLAGS_KEY = "_backend_flags"
+
+
+def add_backend_arguments(
+    parser: argparse.ArgumentParser,
+    capabilities: Iterable[Any] = (),
+    purpose: str = "",
+    default: str | None = "kinematic",
+    flag: str | None = "--backend",
+) -> None:
+    """`--backend NAME` from the backend table (those with `capabilities`), and every such
+    backend's options as flags, in one group per backend. `flag=None`: the caller adds the
+    option that names the backend (its dest must be `backend`)."""
+    from bt_probe.robot import backend_table
+
+    caps = tuple(capabilities)
+    names = backend_table.with_capabilities(*caps) if caps else backend_table.names()
+    if flag is not None:
+        parser.add_argument(
+            flag,
+            dest="backend",
+            default=default,
+            metavar="NAME",
+            help=f"where it runs: {', '.join(names)}" + (f" ({purpose})" if purpose else ""),
+        )
+    flags: dict[str, _Flag] = {}
+    for name in names:
+        entry = backend_table.entry(name)
+        for o in entry.options:
+            if o.flag in flags:
+                known = flags[o.flag]
+                if known.option.type is not o.type:
+                    raise RunError(
+                        f"backends {known.owners[0]!r} and {name!r} both take {o.flag} "
+                        "with different types"
+                    )
+                flags[o.flag] = _Flag(known.dest, known.option, (*known.owners, name))
+            else:
+                flags[o.flag] = _Flag(f"backend_{o.name}", o, (name,))
+    groups: dict[tuple[str, ...], argparse._ArgumentGroup] = {}
+    for flag, f in flags.items():
+        if f.owners not in groups:
+            title = " and ".join(f.owners) + " backend options"
+            groups[f.owners] = parser.add_argument_group(title)
+        group = groups[f.owners]
+        shown = (
+            "" if f.option.required or f.option.type is bool else f" (default: {f.option.default})"
+        )
+        text = (f.option.help or "") + shown
+        if f.option.type is bool:
+            group.add_argument(flag, dest=f.dest, action="store_const", const=True, help=text)
+        else:
+            group.add_argument(flag, dest=f.dest, metavar=f.option.type.__name__.upper(), help=text)
+    parser.set_defaults(**{_FLAGS_KEY: tuple(flags.values())})
+
+
+def backend_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The options given for `args.backend`; one line naming the flag when a given flag
+    belongs to another backend, or there is none (values are checked when it is built)."""
+    out: dict[str, Any] = {}
+    for f in getattr(args, _FLAGS_KEY, ()):
+        value = getattr(args, f.dest, None)
+        if value is None:
+            continue
+        if args.backend not in f.owners:
+            owners = " and ".join(f.owners)
+            chosen = f"not {args.backend}" if args.backend else "and none was chosen"
+            raise RunError(f"{f.option.flag} is an option of the {owners} backend, {chosen}")
+        out[f.option.name] = value
+    return out

@@ -1,0 +1,154 @@
+"""What the paper's experiments share: its figures, the run settings, running and writing runs,
+and the small formatting of their summaries.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bt_probe.files import atomic
+from bt_probe.model.testbed import Testbed
+from bt_probe.run.result import RunResult, write_run
+from bt_probe.run.runner import RunSpec, run
+
+PAPER = {
+    "A": {"crossed": "5/5", "mean_stability_margin_cm": 15.1, "alerts": 0},
+    "B": {"I": "5/5", "II": "1/5", "III": "5/5", "s_cm": 30, "d_cm": 5, "t_cm": 7},
+    "C": {  # Table I: probe force (N) and CoM-to-probe distance (cm), left / right
+        "forward symmetric": {"force": (47.80, 34.97), "distance": (44.7, 54.1)},
+        "forward asymmetric": {"force": (60.44, 58.27), "distance": (47.0, 47.4)},
+        "backward symmetric": {"force": (31.50, 21.92), "distance": (50.8, 56.2)},
+        "backward asymmetric": {"force": (38.06, 31.23), "distance": (52.9, 53.1)},
+    },
+}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What every experiment run shares."""
+
+    backend: str = "kinematic"
+    robot: str = "hexapod"
+    tree: str = "probe_walk"
+    seed: int = 0
+    runs: int = 5
+    max_time: float = 1200.0
+    #: The backend's settings (its OPTIONS), the same for every run, as (name, value) pairs.
+    backend_options: tuple[tuple[str, Any], ...] = ()
+
+    def spec(self, testbed: str | Testbed, run: int, **more: Any) -> RunSpec:
+        """The RunSpec of run number `run` of an experiment (its seed is the base + run)."""
+        return RunSpec(
+            tree=self.tree,
+            robot=self.robot,
+            testbed=testbed,
+            backend=self.backend,
+            seed=self.seed + run,
+            max_time=self.max_time,
+            backend_options=self.backend_options,
+            **more,
+        )
+
+
+Progress = Callable[[str], None]
+
+
+def run_all(
+    specs: list[tuple[str, RunSpec]], out: Path, progress: Progress | None
+) -> list[tuple[str, RunResult, dict]]:
+    results = []
+    for i, (label, spec) in enumerate(specs):
+        if progress:
+            progress(f"[{i + 1}/{len(specs)}] {label}")
+        result, record = run(spec, progress=False)
+        record.pop("ticks", None)
+        write_run(
+            out / "runs" / f"{i:03d}-{slug(label)}",
+            {"result.json": result.to_dict(), "record.json": record},
+        )
+        results.append((label, result, record))
+    return results
+
+
+def slug(text: str) -> str:
+    """A directory name for a run label; signs kept as p/m ("start +0.005 -0.009" ->
+    "start-p0-005-m0-009")."""
+    signs = {"+": "p", "-": "m"}
+    return "".join(c if c.isalnum() else signs.get(c, "-") for c in text).strip("-")
+
+
+def start_jitter(seed: int, n: int, amplitude: float) -> list[tuple[float, float]]:
+    rng = np.random.default_rng(seed)
+    return [tuple(v) for v in rng.uniform(-amplitude, amplitude, size=(n, 2))]
+
+
+def percent(v: float | None) -> str:
+    return "–" if v is None else f"{v:.2f} %"
+
+
+def rounded(v: float | None, nd: int) -> float | None:
+    return None if v is None else round(v, nd)
+
+
+def finish(out: Path, summary: dict[str, Any], md: list[str]) -> dict[str, Any]:
+    """Write DIR/summary.json and DIR/summary.md, each whole or not at all."""
+    atomic.write_json(out / "summary.json", summary)
+    atomic.write_text(out / "summary.md", "\n".join(md) + "\n")
+    return summary
+
+
+def mean(values: Iterable[float | None]) -> float | None:
+    v = [x for x in values if x is not None]
+    return round(float(np.mean(v)), 4) if v else None
+
+
+def cm(v: float | None, unit: bool = True) -> str:
+    return "–" if v is None else f"{100 * v:.1f}" + (" cm" if unit else "")
+
+
+def newtons(v: float | None) -> str:
+    return "–" if v is None else f"{v:.2f}"
+
+
+def pair(
+    row: dict[str, Any] | tuple, field: str | None = None, fmt: Callable[[Any], str] = newtons
+) -> str:
+    """The "L / R" cell of a table row's `field` per side, or of a (left, right) pair."""
+    left, right = (row["left"][field], row["right"][field]) if field else row
+    return f"{fmt(left)} / {fmt(right)}"
+
+
+def cm_plain(v: float | None) -> str:
+    return cm(v, unit=False)
+
+
+def yes_no(checks: dict[str, bool]) -> list[str]:
+    return [f"- {name}: {'yes' if ok else 'NO'}" for name, ok in checks.items()]
+
+
+def to_toml(doc: dict[str, Any]) -> str:
+    """A testbed document as TOML (the few value kinds a testbed has)."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    lines = ["# generated by bt-probe experiment"]
+    tables = []
+    for k, v in doc.items():
+        if isinstance(v, list):
+            tables += [(k, item) for item in v]
+        else:
+            lines.append(f"{k} = {value(v)}")
+    for k, item in tables:
+        lines += ["", f"[[{k}]]"] + [f"{a} = {value(b)}" for a, b in item.items()]
+    return "\n".join(lines) + "\n"

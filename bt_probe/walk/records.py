@@ -1,0 +1,77 @@
+"""What a walk records of its probes and footholds, each with one JSON form.
+
+ProbeStep appends a `ProbeRecord` to the blackboard's probe list for every probe it makes;
+the foothold ledger describes every foothold as a `FootholdRecord`. The run record
+(record.json) holds their JSON forms, and experiments and reports read them back with
+`from_json`, so the field names live here and nowhere else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Literal
+
+#: How a probe ended: the foothold held, collapsed, could not be reached, or the push
+#: levelled off too early to test it (see ProbeStep).
+ProbeOutcome = Literal["held", "collapsed", "unreachable", "untested"]
+#: A foothold's state: under a foot at the start, tested by a probe, collapsed under one,
+#: or stepped on without probing.
+FootholdState = Literal["start", "tested", "collapsed", "untested"]
+
+
+@dataclass(frozen=True)
+class ProbeRecord:
+    """One probe: where and when, how hard, what the detector saw and decided.
+
+    Positions in m (world), times in s (backend clock), forces in N; `features` are the
+    detector's four features (`bt_probe.collapse.features`), empty when nothing was pushed.
+    """
+
+    leg: str
+    foothold: str
+    x: float
+    y: float
+    t_start: float
+    t_end: float
+    target_force_n: float
+    features: list[float]
+    collapsed: bool
+    outcome: ProbeOutcome
+    probability: float | None
+    detector: str | None
+    #: the CoM's distance from the probe point while pushing (m)
+    com_to_probe_m: float
+    #: the farthest other support foot from the probe point (m), for
+    #: `bt_probe.walk.force_model.load_bound`: what a CoM distance allows this probe at best
+    farthest_support_m: float
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> ProbeRecord:
+        return cls(**{f.name: data[f.name] for f in fields(cls)})
+
+    def spans(self, time: float, tolerance: float = 1e-6) -> bool:
+        """Whether `time` (s) falls within this probe's push."""
+        return self.t_start - tolerance <= time <= self.t_end + tolerance
+
+
+@dataclass(frozen=True)
+class FootholdRecord:
+    """One foothold: its id, centre (m, world), state, force limit (N) and prober."""
+
+    id: int
+    x: float
+    y: float
+    state: FootholdState
+    #: the largest force it was probed with: posing never loads it harder (None: untested)
+    limit_n: float | None
+    probed_by: str | None
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> FootholdRecord:
+        return cls(**{f.name: data[f.name] for f in fields(cls)})
