@@ -7,7 +7,9 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= runs/demo
 
-.PHONY: venv sysdeps demo test lint format bench experiments clean
+INSTALLED := build/installed
+
+.PHONY: venv sysdeps demo test lint format bench experiments clean installed lint-imports typecheck
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "make: install Python 3.11+ ($(PYTHON) not found)"; exit 1; }
@@ -29,12 +31,29 @@ sysdeps:
 	  else echo "make: install graphviz (it provides the dot program), e.g. sudo apt-get install graphviz"; exit 1; fi; }
 
 demo: venv sysdeps
-	$(VENV)/bin/bt-probe run probe_walk --backend kinematic --testbed experiment-a --seed 0 --out $(OUT)
+	$(VENV)/bin/bt-probe run probe_walk --backend kinematic --testbed experiment-a --seed 0 --out $(OUT) --force
 	@echo "demo: the walk's result is in $(OUT)/result.json (details in $(OUT)/record.json)"
 
-test: venv sysdeps
+test: venv sysdeps lint-imports typecheck
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest
+
+# The package laid out as a wheel installs it (behaviours/ and backends/ inside bt_probe/),
+# for the tools that read the files rather than import them: import-linter and mypy.
+installed: venv
+	@rm -rf $(INSTALLED) && mkdir -p build
+	@$(PY) -m pip install --no-deps --no-build-isolation --no-index --target $(INSTALLED) . \
+	  > build/installed.log 2>&1 || { cat build/installed.log; exit 1; }
+
+# The layers of docs/architecture.md (contracts in pyproject.toml).
+lint-imports: installed
+	cd $(INSTALLED) && $(CURDIR)/$(VENV)/bin/lint-imports --no-cache $(CURDIR)/pyproject.toml
+
+# mypy at the strictness pyproject.toml states; paths are shown as in the checkout.
+typecheck: installed
+	@$(VENV)/bin/mypy $(INSTALLED)/bt_probe > build/mypy.log; status=$$?; \
+	  sed 's|$(INSTALLED)/bt_probe/behaviours/|behaviours/|; s|$(INSTALLED)/bt_probe/backends/|backends/|; s|$(INSTALLED)/||' build/mypy.log; \
+	  exit $$status
 
 lint: venv
 	$(VENV)/bin/ruff check .
@@ -61,4 +80,4 @@ experiments: venv
 	$(VENV)/bin/bt-probe experiment C --backend pybullet --runs 5 --out runs/experiments/C
 
 clean:
-	rm -rf runs .pytest_cache .ruff_cache .hypothesis
+	rm -rf runs build .pytest_cache .ruff_cache .mypy_cache .hypothesis

@@ -521,6 +521,7 @@ class PyBulletBackend:
             if not on_tile.any():
                 continue  # loaded by something other than the robot: not this rule's case
             leg = int(np.argmax(on_tile))
+            assert self._previous_feet is not None and self._commanded_feet is not None
             descent = self._previous_feet[leg, 2] - self._commanded_feet[leg, 2]
             probing = bool(descent > PROBING_STEP)
             pb.removeConstraint(hold, physicsClientId=self.client)
@@ -635,7 +636,7 @@ class PyBulletBackend:
             return self._last_body
         pos, orn = self._base()
         yaw = pb.getEulerFromQuaternion(orn)[2]
-        self._last_body = Pose(float(pos[0]), float(pos[1]), float(pos[2]), float(yaw))
+        self._last_body: Pose = Pose(float(pos[0]), float(pos[1]), float(pos[2]), float(yaw))
         return self._last_body
 
     def truth(self) -> Truth:

@@ -11,7 +11,7 @@ no numerical code, so a tree loads, draws and validates without it.
 from __future__ import annotations
 
 from collections.abc import Generator
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from py_trees.common import Status
 
@@ -36,8 +36,8 @@ class WalkBehaviour(PortedBehaviour):
     `terminate` drops it, and an interrupted robot holds its last command.
     """
 
-    READS: tuple[str, ...] = (bb.FOOTHOLDS,)
-    WRITES: tuple[str, ...] = ()
+    READS: ClassVar[tuple[str, ...]] = (bb.FOOTHOLDS,)
+    WRITES: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
@@ -62,7 +62,7 @@ class WalkBehaviour(PortedBehaviour):
         try:
             next(self._task)
         except StopIteration as done:
-            return done.value  # type: ignore[no-any-return]
+            return done.value
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
@@ -82,7 +82,7 @@ class WalkBehaviour(PortedBehaviour):
 
     @property
     def ledger(self) -> FootholdLedger:
-        return self.blackboard.get(bb.FOOTHOLDS)  # type: ignore[no-any-return]
+        return self.blackboard.get(bb.FOOTHOLDS)
 
     def count_step(self) -> None:
         self.blackboard.set(bb.STEPS, self.blackboard.get(bb.STEPS) + 1, overwrite=True)

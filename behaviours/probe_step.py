@@ -84,7 +84,7 @@ class ProbeStep(WalkBehaviour):
     def detector(self) -> Detector:
         """The detector deciding this probe: the one handed to setup, else the port's."""
         if self.given_detector is not None:
-            return self.given_detector  # type: ignore[no-any-return]
+            return self.given_detector
         if self.port("detector") == "threshold":
             from bt_probe.collapse.threshold import ThresholdDetector
 

@@ -48,7 +48,7 @@ from __future__ import annotations
 import difflib
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -312,7 +312,7 @@ def _bool_attr(text: str) -> bool | None:
     return _BOOL_TEXT.get(text.strip().lower())
 
 
-def _validate_children_hook():
+def _validate_children_hook() -> Any:
     try:
         from bt_probe.bt import builtins as bt_nodes
     except ImportError:  # pragma: no cover - bt_nodes ships with bt_probe
@@ -831,7 +831,7 @@ class _Loader:
         behaviour.bt_local_ports = dict(written)  # type: ignore[attr-defined]
         return behaviour
 
-    def _children_check(self, nt: NodeType):
+    def _children_check(self, nt: NodeType) -> Callable[[str, Any, int], Any] | None:
         """The built-ins' `validate_children(name, ports, n)` for a built-in node, else None.
 
         A BuiltinNodeType's own `check(ports, n)` is the same test without the lookup
@@ -913,6 +913,8 @@ class _Loader:
     def _check_value(
         self, el: Element, nt: NodeType, port: Port, value: _Value
     ) -> tuple[bool, Any]:
+        key: str | None
+        problem: str | None
         try:
             key = blackboard_reference(value.text)
         except PortError as e:  # a literal from a SubTree that looks like a broken reference

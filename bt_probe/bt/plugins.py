@@ -58,7 +58,7 @@ def _types_from(ep: metadata.EntryPoint) -> list[NodeType]:
         ) from None
     if isinstance(obj, type):
         if issubclass(obj, PortedBehaviour):
-            return [from_behaviour_class(obj, obj.KIND, _origin(ep))]  # type: ignore[arg-type]
+            return [from_behaviour_class(obj, obj.KIND, _origin(ep))]
         raise RegistryError(f"{_describe(ep)} is a class but not a PortedBehaviour subclass")
     if not callable(obj):
         raise RegistryError(f"{_describe(ep)} is neither a PortedBehaviour nor a callable")

@@ -19,6 +19,8 @@ from py_trees.common import Access
 from bt_probe.errors import BtProbeError
 
 Direction = Literal["input", "output", "inout"]
+#: A BehaviorTree.CPP node kind.
+Kind = Literal["Action", "Condition", "Control", "Decorator", "SubTree"]
 _REF = re.compile(r"^\{([A-Za-z_][A-Za-z0-9_]*)\}$")
 
 
@@ -124,13 +126,16 @@ class PortedBehaviour(py_trees.behaviour.Behaviour):
 
     PORTS: ClassVar[tuple[Port, ...]] = ()
     #: The BT.CPP node kind this behaviour is: "Action" or "Condition".
-    KIND: ClassVar[str] = "Action"
+    KIND: ClassVar[Kind] = "Action"
     #: Shared blackboard keys (from bt_probe.walk.blackboard_schema) this class reads / writes.
     READS: ClassVar[tuple[str, ...]] = ()
     WRITES: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name=name or type(self).__name__)
+        #: The robot handle `setup(robot=...)` gave (None until then; behaviours that need it
+        #: take it with `need_robot`).
+        self.robot: Any = None
         self.ports = bind_ports(type(self), ports)
         self.blackboard = self.attach_blackboard_client(name=self.name)
         for key in self.READS:

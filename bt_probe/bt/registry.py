@@ -10,15 +10,13 @@ its source line later.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import py_trees
 
-from bt_probe.bt.ports import Port, PortedBehaviour
-
-Kind = Literal["Action", "Condition", "Control", "Decorator", "SubTree"]
+from bt_probe.bt.ports import Kind, Port, PortedBehaviour
 
 #: Builds a behaviour from its instance name, its parsed port values (literals already of the
 #: port's type, or "{key}" reference strings) and its already-built children.
@@ -101,7 +99,7 @@ class Registry:
     def __contains__(self, name: str) -> bool:
         return name in self._types
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[NodeType]:
         return iter(sorted(self._types.values(), key=lambda t: (t.kind, t.name)))
 
     def names(self) -> list[str]:

@@ -12,6 +12,7 @@ import html
 import json
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import py_trees
 from py_trees.behaviour import Behaviour
@@ -34,6 +35,9 @@ _CONTROL_SYMBOLS = {
     "ReactiveFallback": "?⇒",
     "Parallel": "⇉",
 }
+
+if TYPE_CHECKING:
+    import graphviz
 
 
 class RenderError(BtProbeError):
@@ -91,7 +95,7 @@ def to_graph(
     statuses: Mapping[Behaviour, str] | None = None,
     title: str = "",
     keys: bool = True,
-):
+) -> graphviz.Digraph:
     """A graphviz.Digraph of the tree; `statuses` maps nodes to S/F/R/- letters."""
     import graphviz
 
@@ -105,7 +109,7 @@ def to_graph(
     key_edges: list[tuple[str, str, bool]] = []
     counter = [0]
 
-    def add(node: Behaviour, sub) -> None:
+    def add(node: Behaviour, sub: graphviz.Digraph) -> None:
         counter[0] += 1
         nid = f"n{counter[0]}"
         ids[id(node)] = nid

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import os
 import stat
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 from xml.parsers import expat
 
 from bt_probe.errors import BtProbeError
@@ -40,7 +42,11 @@ class TreeError(BtProbeError):
     def __str__(self) -> str:
         return f"{self.file}:{self.line}: {self.message}"
 
-    def __reduce__(self):  # keep pickling/copying working with the 3-argument constructor
+    def __reduce__(
+        self,
+    ) -> tuple[
+        type[TreeError], tuple[str, int, str]
+    ]:  # keep pickling/copying working with the 3-argument constructor
         return (type(self), (self.file, self.line, self.message))
 
     def key(self) -> tuple[str, int, str]:
@@ -61,7 +67,7 @@ class Element:
     def get(self, name: str, default: str | None = None) -> str | None:
         return self.attrs.get(name, default)
 
-    def iter(self):
+    def iter(self) -> Iterator[Element]:
         """This element and every descendant, depth first, in document order."""
         yield self
         for child in self.children:
@@ -108,8 +114,8 @@ def parse_bytes(data: bytes, file: str) -> Element:
     root: list[Element] = []
     stack: list[Element] = []
 
-    def refuse(what: str):
-        def handler(*_args) -> None:
+    def refuse(what: str) -> Any:
+        def handler(*_args: object) -> None:
             raise TreeError(
                 file,
                 parser.CurrentLineNumber,

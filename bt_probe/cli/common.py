@@ -11,6 +11,7 @@ import argparse
 import datetime as dt
 import logging
 import re
+import textwrap
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,8 +29,9 @@ EXIT_STATUS = {
     "fault": 5,  # the robot or a backend failed (a servo fault, Ctrl-C on hardware)
 }
 EXIT_HELP = (
-    "exit status: 0 crossed · 1 stopped (safe, goal not reached) · 2 bad input or usage\n"
-    "             3 fell · 4 timeout · 5 fault (robot or backend) · 130 interrupted"
+    "exit status: 0 crossed · 1 stopped (safe, goal not reached)\n"
+    "             2 bad input or usage · 3 fell · 4 timeout\n"
+    "             5 fault (robot or backend) · 130 interrupted"
 )
 
 
@@ -44,14 +46,25 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-class Formatter(argparse.RawDescriptionHelpFormatter):
-    """Shows each option's default, unless its help already says it or there is none."""
+class Formatter(argparse.HelpFormatter):
+    """Shows each option's default, unless its help already says it or there is none;
+    wraps descriptions line by line, keeping the line breaks they are written with."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        return "\n".join(
+            textwrap.fill(line, width, initial_indent=indent, subsequent_indent=indent)
+            if line.strip()
+            else ""
+            for line in text.splitlines()
+        )
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
         if "%(default)" in text or "default" in text.lower():
             return text
-        if action.default in (None, False, argparse.SUPPRESS, []) or not action.option_strings:
+        default = action.default
+        nothing = default is None or default is False or default == argparse.SUPPRESS
+        if nothing or default == [] or not action.option_strings:
             return text
         return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
 
@@ -84,7 +97,7 @@ def add_out(parser: argparse.ArgumentParser, what: str, default: str | None) -> 
 def default_run_dir(*parts: str) -> Path:
     """runs/<UTC time>-<parts>: a directory of its own for every run not given --out."""
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
-    slug = "-".join(re.sub(r"[^A-Za-z0-9_.]+", "_", Path(p).stem) for p in parts if p)
+    slug = "-".join(re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(p).stem) for p in parts if p)
     base = Path("runs") / f"{stamp}-{slug}"
     out, k = base, 1
     while out.exists():

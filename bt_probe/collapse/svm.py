@@ -207,7 +207,7 @@ def _check_pipeline(path: Path, model: Any) -> None:
     steps = getattr(model, "steps", None) if type(model) is Pipeline else None
     kinds = [type(s) for _, s in steps] if steps else []
     ok = len(kinds) == 2 and kinds[0] is StandardScaler
-    last = steps[-1][1] if ok else None
+    last = steps[-1][1] if ok and steps else None
     if ok and type(last) is CalibratedClassifierCV:
         inner = getattr(last, "calibrated_classifiers_", None) or []
         ok = len(inner) == 1 and type(inner[0].estimator) is SVC

@@ -187,7 +187,7 @@ def train(
     held["per_source"] = {
         name: _scores(y[te][src[te] == k], pred[src[te] == k]) for k, name in enumerate(names)
     }
-    card = {
+    card: dict[str, Any] = {
         "model": (
             "Pipeline(StandardScaler, CalibratedClassifierCV(SVC(kernel='rbf'), "
             f"method='sigmoid', cv={CALIBRATION_FOLDS}, ensemble=False))"

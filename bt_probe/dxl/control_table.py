@@ -57,11 +57,29 @@ class Item:
         return self.low <= value <= high
 
 
-def _eeprom(addr, size, name, access="RW", default=0, low=0, high=None, signed=False) -> Item:
+def _eeprom(
+    addr: int,
+    size: int,
+    name: str,
+    access: str = "RW",
+    default: int = 0,
+    low: int = 0,
+    high: int | None = None,
+    signed: bool = False,
+) -> Item:
     return Item(addr, size, name, access, "EEPROM", default, low, high, signed)
 
 
-def _ram(addr, size, name, access="RW", default=0, low=0, high=None, signed=False) -> Item:
+def _ram(
+    addr: int,
+    size: int,
+    name: str,
+    access: str = "RW",
+    default: int = 0,
+    low: int = 0,
+    high: int | None = None,
+    signed: bool = False,
+) -> Item:
     return Item(addr, size, name, access, "RAM", default, low, high, signed)
 
 

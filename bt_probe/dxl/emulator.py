@@ -485,7 +485,8 @@ class ServoBus:
                 continue
             frozen = bool(self._active("freeze", sid, el))
             loads = self._active("load", sid, el)
-            load = float(loads[-1].value) if loads else None
+            value = loads[-1].value if loads else None
+            load = None if value is None else float(value)
             if self.joints is not None:
                 servo.sensed(now_ms, *self.joints.present(sid), frozen, load)
             else:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -23,7 +24,7 @@ def shipped_names(kind: str) -> list[str]:
     return sorted(p.stem for p in data_dir(kind).glob(f"*{suffix}"))
 
 
-def resolve(kind: str, name_or_path: str | Path) -> Path:
+def resolve(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
     """A path for `name_or_path`: an existing file path, else the shipped file of that name."""
     candidate = Path(name_or_path)
     if candidate.is_file():

@@ -363,7 +363,7 @@ class LegKinematics:
         tau = self.calibrate(tau_measured)
         if gravity_body is not None:
             tau = tau - self.gravity_torques(q, gravity_body)
-        return np.linalg.lstsq(self.jacobian(q).T, tau, rcond=None)[0]
+        return np.asarray(np.linalg.lstsq(self.jacobian(q).T, tau, rcond=None)[0], np.float64)
 
     def gravity_torques(self, q: ArrayLike, gravity_body: ArrayLike) -> FloatArray:
         """Static joint torques (n,) that hold the leg's own links still against gravity.

@@ -95,7 +95,9 @@ def _v(*vs: float) -> str:
     return " ".join(_f(v) for v in vs)
 
 
-def _inertial(mass: float, xyz: tuple[float, float, float], ixx: float, iyy: float, izz: float):
+def _inertial(
+    mass: float, xyz: tuple[float, float, float], ixx: float, iyy: float, izz: float
+) -> list[str]:
     return [
         "    <inertial>",
         f'      <origin xyz="{_v(*xyz)}" rpy="0 0 0"/>',

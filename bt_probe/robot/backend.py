@@ -283,7 +283,7 @@ def has(backend: object, capability: Capability) -> bool:
 def ground_truth(backend: object) -> Truth | None:
     """The backend's ground truth now, or None when it has none (hardware)."""
     if has(backend, Capability.GROUND_TRUTH):
-        return backend.truth()  # type: ignore[attr-defined, no-any-return]
+        return backend.truth()  # type: ignore[attr-defined]
     return None
 
 

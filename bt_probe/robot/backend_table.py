@@ -59,8 +59,8 @@ class BackendEntry:
         values = self.resolve_options(options)
         make = getattr(self.cls, "create", None)
         if callable(make):
-            return make(testbed, seed=seed, **values)  # type: ignore[no-any-return]
-        return self.cls(testbed, seed=seed, **values)  # type: ignore[no-any-return]
+            return make(testbed, seed=seed, **values)
+        return self.cls(testbed, seed=seed, **values)
 
     def resolve_options(self, given: Mapping[str, Any]) -> dict[str, Any]:
         """Every option of this backend: the given value (checked) or the default."""

@@ -19,7 +19,7 @@ Fixtures:
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -58,14 +58,14 @@ class BlackboardView:
 
 
 @pytest.fixture
-def bt_blackboard() -> Iterable[BlackboardView]:
+def bt_blackboard() -> Iterator[BlackboardView]:
     """Seed and read blackboard keys; the blackboard is cleared after the test."""
     yield BlackboardView()
     py_trees.blackboard.Blackboard.clear()
 
 
 @pytest.fixture
-def bt_robot() -> Callable[..., tuple]:
+def bt_robot() -> Iterator[Callable[..., tuple]]:
     """Factory: `bt_robot(testbed="flat", robot="hexapod", script=None, direction=None,
     stance=None, seed=0)` -> (robot, ledger, testbed) standing in the start stance."""
     made: list = []

@@ -19,7 +19,7 @@ numpy only; shapely appears in :func:`allowable_region_polygon`, which is for dr
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -98,7 +98,7 @@ def _hull_list(pts: list[list[float]]) -> list[tuple[float, float]]:
 
     Plain Python: for the handful of feet of a legged robot this beats any vectorised form.
     """
-    srt = sorted(set(map(tuple, pts)))
+    srt: list[tuple[float, float]] = sorted({(p[0], p[1]) for p in pts})
     if len(srt) <= 1:
         return srt
     xs = [p[0] for p in srt]
@@ -257,7 +257,9 @@ def stability_margin(com: np.ndarray, support: np.ndarray) -> float:
             # Inside a convex polygon the nearest boundary point is the foot of the
             # perpendicular on the nearest edge line.
             return slack
-        edges = zip(hull, hull[1:] + hull[:1], strict=True)
+        edges: Iterable[tuple[tuple[float, float], tuple[float, float]]] = zip(
+            hull, hull[1:] + hull[:1], strict=True
+        )
     else:
         edges = iter([(hull[0], hull[1])])
     return -min(_segment_distance(px, py, a, b) for a, b in edges)

@@ -54,7 +54,8 @@ from bt_probe.bt.builtins.leaves import (
     Sleep,
     UnsetBlackboard,
 )
-from bt_probe.bt.registry import Kind, NodeType
+from bt_probe.bt.ports import Kind
+from bt_probe.bt.registry import NodeType
 
 __all__ = [
     "RUN_ONCE_SKIPPED",
@@ -123,7 +124,9 @@ def _description(cls: type) -> str:
     return " ".join(line.strip() for line in paragraph.splitlines()) or _first_doc_line(cls)
 
 
-def _control(cls: type, min_children: int = 1, max_children: int | None = None, **kw: Any):
+def _control(
+    cls: type, min_children: int = 1, max_children: int | None = None, **kw: Any
+) -> BuiltinNodeType:
     def factory(
         name: str, ports: Mapping[str, Any], children: list[py_trees.behaviour.Behaviour]
     ) -> py_trees.behaviour.Behaviour:
@@ -132,7 +135,7 @@ def _control(cls: type, min_children: int = 1, max_children: int | None = None, 
     return _node_type(cls, "Control", factory, min_children, max_children, **kw)
 
 
-def _decorator(cls: type, **kw: Any):
+def _decorator(cls: type, **kw: Any) -> BuiltinNodeType:
     def factory(
         name: str, ports: Mapping[str, Any], children: list[py_trees.behaviour.Behaviour]
     ) -> py_trees.behaviour.Behaviour:
@@ -143,7 +146,7 @@ def _decorator(cls: type, **kw: Any):
     return _node_type(cls, "Decorator", factory, 1, 1, **kw)
 
 
-def _leaf(cls: type, kind: Kind = "Action", **kw: Any):
+def _leaf(cls: type, kind: Kind = "Action", **kw: Any) -> BuiltinNodeType:
     def factory(
         name: str, ports: Mapping[str, Any], children: list[py_trees.behaviour.Behaviour]
     ) -> py_trees.behaviour.Behaviour:

@@ -16,7 +16,8 @@ This module also holds `PortReader`, the port-binding mixin the built-ins with p
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections import abc
+from collections.abc import Iterable, Iterator, Mapping
 from typing import Any, ClassVar
 
 import py_trees
@@ -37,6 +38,9 @@ __all__ = [
     "WhileDoElse",
     "parallel_threshold",
 ]
+
+#: What a control node is given: its children, in order (None: none yet).
+Children = abc.Sequence[Behaviour] | None
 
 
 class PortReader:
@@ -106,7 +110,7 @@ class Sequence(py_trees.composites.Sequence):
     which py_trees has no status for.
     """
 
-    def __init__(self, name: str = "Sequence", children: Iterable[Behaviour] | None = None):
+    def __init__(self, name: str = "Sequence", children: Children = None):
         super().__init__(name=name, memory=True, children=children)
 
 
@@ -121,7 +125,7 @@ class ReactiveSequence(py_trees.composites.Sequence):
     BT.CPP can optionally throw when two different children return RUNNING; this does not.
     """
 
-    def __init__(self, name: str = "ReactiveSequence", children: Iterable[Behaviour] | None = None):
+    def __init__(self, name: str = "ReactiveSequence", children: Children = None):
         super().__init__(name=name, memory=False, children=children)
 
 
@@ -137,13 +141,11 @@ class SequenceWithMemory(py_trees.composites.Composite):
     py_trees has no equivalent composite (its `Sequence(memory=True)` restarts after a failure).
     """
 
-    def __init__(
-        self, name: str = "SequenceWithMemory", children: Iterable[Behaviour] | None = None
-    ):
+    def __init__(self, name: str = "SequenceWithMemory", children: Children = None):
         super().__init__(name=name, children=children)
         self.index = 0
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             self.initialise()
         while self.index < len(self.children):
@@ -180,7 +182,7 @@ class Fallback(py_trees.composites.Selector):
     from the first child. No difference from BT.CPP beyond SKIPPED.
     """
 
-    def __init__(self, name: str = "Fallback", children: Iterable[Behaviour] | None = None):
+    def __init__(self, name: str = "Fallback", children: Children = None):
         super().__init__(name=name, memory=True, children=children)
 
 
@@ -194,7 +196,7 @@ class ReactiveFallback(py_trees.composites.Selector):
     children return RUNNING; this does not.
     """
 
-    def __init__(self, name: str = "ReactiveFallback", children: Iterable[Behaviour] | None = None):
+    def __init__(self, name: str = "ReactiveFallback", children: Children = None):
         super().__init__(name=name, memory=False, children=children)
 
 
@@ -261,7 +263,7 @@ class Parallel(PortReader, py_trees.composites.Composite):
     def __init__(
         self,
         name: str = "Parallel",
-        children: Iterable[Behaviour] | None = None,
+        children: Children = None,
         **ports: Any,
     ):
         py_trees.composites.Composite.__init__(self, name=name, children=children)
@@ -287,7 +289,7 @@ class Parallel(PortReader, py_trees.composites.Composite):
         self.successes = 0
         self.failures = 0
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             for child in self.children:
                 _reset(child)
@@ -316,7 +318,7 @@ class Parallel(PortReader, py_trees.composites.Composite):
         self.status = Status.RUNNING
         yield self
 
-    def _finish(self, status: Status):
+    def _finish(self, status: Status) -> Iterator[Behaviour]:
         _halt_running(self.children)
         n = len(self.children)
         self.feedback_message = f"{self.successes} succeeded, {self.failures} failed of {n}"
@@ -338,14 +340,14 @@ class IfThenElse(py_trees.composites.Composite):
     returns FAILURE. Halting resets it to the condition.
     """
 
-    def __init__(self, name: str = "IfThenElse", children: Iterable[Behaviour] | None = None):
+    def __init__(self, name: str = "IfThenElse", children: Children = None):
         super().__init__(name=name, children=children)
         self.branch = 0
 
     def initialise(self) -> None:
         self.branch = 0
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             for child in self.children:
                 _reset(child)
@@ -386,10 +388,10 @@ class WhileDoElse(py_trees.composites.Composite):
     FAILURE (and halts the "do" branch).
     """
 
-    def __init__(self, name: str = "WhileDoElse", children: Iterable[Behaviour] | None = None):
+    def __init__(self, name: str = "WhileDoElse", children: Children = None):
         super().__init__(name=name, children=children)
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             for child in self.children:
                 _reset(child)

@@ -19,6 +19,7 @@ A decorator that finishes while its child is RUNNING halts the child (py_trees'
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import py_trees
@@ -65,7 +66,7 @@ class Inverter(py_trees.decorators.Inverter):
     BT.CPP `Inverter` (inverter_node.cpp); the same as py_trees' Inverter.
     """
 
-    def __init__(self, name: str = "Inverter", child: Behaviour | None = None):
+    def __init__(self, name: str, child: Behaviour):
         super().__init__(name=name, child=child)
 
 
@@ -75,7 +76,7 @@ class ForceSuccess(py_trees.decorators.FailureIsSuccess):
     BT.CPP `ForceSuccess` (force_success_node.h) is py_trees' FailureIsSuccess.
     """
 
-    def __init__(self, name: str = "ForceSuccess", child: Behaviour | None = None):
+    def __init__(self, name: str, child: Behaviour):
         super().__init__(name=name, child=child)
 
 
@@ -85,7 +86,7 @@ class ForceFailure(py_trees.decorators.SuccessIsFailure):
     BT.CPP `ForceFailure` (force_failure_node.h) is py_trees' SuccessIsFailure.
     """
 
-    def __init__(self, name: str = "ForceFailure", child: Behaviour | None = None):
+    def __init__(self, name: str, child: Behaviour):
         super().__init__(name=name, child=child)
 
 
@@ -97,7 +98,7 @@ class KeepRunningUntilFailure(py_trees.decorators.Decorator):
     child that succeeded is initialised afresh on the next tick.
     """
 
-    def __init__(self, name: str = "KeepRunningUntilFailure", child: Behaviour | None = None):
+    def __init__(self, name: str, child: Behaviour):
         super().__init__(name=name, child=child)
 
     def update(self) -> Status:
@@ -114,7 +115,7 @@ class _Looping(PortReader, py_trees.decorators.Decorator):
     #: False: a FAILURE counts one more attempt and loops (Retry); a SUCCESS ends the node.
     LOOP_ON_SUCCESS = False
 
-    def __init__(self, name: str, child: Behaviour | None, ports: dict[str, Any]) -> None:
+    def __init__(self, name: str, child: Behaviour, ports: dict[str, Any]) -> None:
         py_trees.decorators.Decorator.__init__(self, name=name, child=child)
         self.bind(ports)
         self.limit = 0
@@ -130,7 +131,7 @@ class _Looping(PortReader, py_trees.decorators.Decorator):
     def _more(self) -> bool:
         return self.limit == -1 or self.count < self.limit
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             self.initialise()
         loops = 0
@@ -184,9 +185,7 @@ class RetryUntilSuccessful(_Looping):
     COUNT_PORT = "num_attempts"
     LOOP_ON_SUCCESS = False
 
-    def __init__(
-        self, name: str = "RetryUntilSuccessful", child: Behaviour | None = None, **ports: Any
-    ):
+    def __init__(self, name: str, child: Behaviour, **ports: Any):
         super().__init__(name, child, ports)
 
 
@@ -212,14 +211,14 @@ class Repeat(_Looping):
     COUNT_PORT = "num_cycles"
     LOOP_ON_SUCCESS = True
 
-    def __init__(self, name: str = "Repeat", child: Behaviour | None = None, **ports: Any):
+    def __init__(self, name: str, child: Behaviour, **ports: Any):
         super().__init__(name, child, ports)
 
 
 class _Clocked(PortReader, py_trees.decorators.Decorator):
     """A decorator on the backend's clock: `setup(clock=...)` or `setup(robot=...)`."""
 
-    def __init__(self, name: str, child: Behaviour | None, ports: dict[str, Any]) -> None:
+    def __init__(self, name: str, child: Behaviour, ports: dict[str, Any]) -> None:
         py_trees.decorators.Decorator.__init__(self, name=name, child=child)
         self.bind(ports)
         self.clock: Clock | None = None
@@ -239,7 +238,7 @@ class _Clocked(PortReader, py_trees.decorators.Decorator):
     def elapsed_ms(self) -> float:
         return (require_clock(self.clock, _who(self))() - self.started) * 1000.0
 
-    def _tick_child(self):
+    def _tick_child(self) -> Iterator[Behaviour]:
         yield from self.decorated.tick()
         child_status = self.decorated.status
         if child_status == Status.RUNNING:
@@ -271,13 +270,13 @@ class Timeout(_Clocked):
         ),
     )
 
-    def __init__(self, name: str = "Timeout", child: Behaviour | None = None, **ports: Any):
+    def __init__(self, name: str, child: Behaviour, **ports: Any):
         super().__init__(name, child, ports)
 
     def initialise(self) -> None:
         self._start("msec")
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             self.initialise()
         elif (
@@ -312,7 +311,7 @@ class Delay(_Clocked):
         ),
     )
 
-    def __init__(self, name: str = "Delay", child: Behaviour | None = None, **ports: Any):
+    def __init__(self, name: str, child: Behaviour, **ports: Any):
         super().__init__(name, child, ports)
         self.delay_complete = False
 
@@ -320,7 +319,7 @@ class Delay(_Clocked):
         self._start("delay_msec")
         self.delay_complete = False
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
             self.initialise()
         if not self.delay_complete:
@@ -363,7 +362,7 @@ class RunOnce(PortReader, py_trees.decorators.Decorator):
         ),
     )
 
-    def __init__(self, name: str = "RunOnce", child: Behaviour | None = None, **ports: Any):
+    def __init__(self, name: str, child: Behaviour, **ports: Any):
         py_trees.decorators.Decorator.__init__(self, name=name, child=child)
         self.bind(ports)
         self.already_ticked = False
@@ -373,7 +372,7 @@ class RunOnce(PortReader, py_trees.decorators.Decorator):
     def update(self) -> Status:  # unused: tick() is overridden
         return self.status
 
-    def tick(self):
+    def tick(self) -> Iterator[Behaviour]:
         if self.already_ticked:
             skip = bool(self.read_port("then_skip"))
             self.skipped = skip

@@ -7,6 +7,7 @@ median absolute error per leg while it stands, against a bound of 5 % of body we
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +63,7 @@ def experiment_a(
     mins = [r.min_stability_margin_m for _, r, _ in results if r.min_stability_margin_m is not None]
     crossed = sum(r.outcome == "crossed" for _, r, _ in results)
     all_detected = sum(r.collapses_detected == r.collapses_encountered for _, r, _ in results)
-    summary = {
+    summary: dict[str, Any] = {
         "experiment": "A",
         "backend": s.backend,
         "runs": s.runs,
@@ -147,7 +148,7 @@ class LoadErrors:
     physics steps.
     """
 
-    def __init__(self, names: list[str], weight: float) -> None:
+    def __init__(self, names: Iterable[str], weight: float) -> None:
         self.names = list(names)
         self.weight = weight
         self._time: list[float] = []

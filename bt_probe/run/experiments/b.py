@@ -113,7 +113,8 @@ def experiment_b(s: Settings, out: Path, progress: Progress | None = None) -> di
         d["crossed"] += r.outcome == "crossed"
         d["fell_through"] += through
         d["outcomes"].append(r.outcome)
-        tb = spec[1].testbed
+        testbed = spec[1].testbed
+        assert isinstance(testbed, Testbed)
         rows.append(
             {
                 "label": label,
@@ -127,8 +128,8 @@ def experiment_b(s: Settings, out: Path, progress: Progress | None = None) -> di
                     {k: c[k] for k in ("time", "leg", "load", "probing")}
                     for c in record.get("collapses") or []
                 ],
-                "why": b_explain(record, tb, probe_legs),
-                "testbed": tb.name,
+                "why": b_explain(record, testbed, probe_legs),
+                "testbed": testbed.name,
             }
         )
     summary = {

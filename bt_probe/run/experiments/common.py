@@ -17,7 +17,7 @@ from bt_probe.model.testbed import Testbed
 from bt_probe.run.result import RunResult, write_run
 from bt_probe.run.runner import RunSpec, run
 
-PAPER = {
+PAPER: dict[str, Any] = {
     "A": {"crossed": "5/5", "mean_stability_margin_cm": 15.1, "alerts": 0},
     "B": {"I": "5/5", "II": "1/5", "III": "5/5", "s_cm": 30, "d_cm": 5, "t_cm": 7},
     "C": {  # Table I: probe force (N) and CoM-to-probe distance (cm), left / right
@@ -120,7 +120,10 @@ def pair(
     row: dict[str, Any] | tuple, field: str | None = None, fmt: Callable[[Any], str] = newtons
 ) -> str:
     """The "L / R" cell of a table row's `field` per side, or of a (left, right) pair."""
-    left, right = (row["left"][field], row["right"][field]) if field else row
+    if isinstance(row, dict):
+        left, right = row["left"][field], row["right"][field]
+    else:
+        left, right = row
     return f"{fmt(left)} / {fmt(right)}"
 
 
