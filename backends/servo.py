@@ -1,7 +1,7 @@
 """The servo backend: the walk on Dynamixel MX-106(2.0) servos over Protocol 2.0.
 
 The same walk that runs on the kinematic robot and PyBullet drives 30 real servos (or the
-emulator, `python -m bt_probe.dxl.emulator`) through `ServoBackend`. The bus I/O and its SDK
+emulator, `bt-probe emulate`) through `ServoBackend`. The bus I/O and its SDK
 work-arounds are `servo_bus.Bus`; the safety rules are `servo_checks`. This module is the
 sequence: bring-up, one bus cycle per control period, the clock, faults and the safe stop.
 

@@ -29,3 +29,10 @@ class ConfigError(BtProbeError):
 
 class RunError(BtProbeError):
     """A run cannot start or continue for a reason the user can fix (bad option, port, tree)."""
+
+
+def import_failure(what: str, exc: BaseException) -> str:
+    """One line saying that `what` (a plugin, say) failed to import, and the first line of why."""
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else ""
+    return f"{what} failed to import: {type(exc).__name__}: {first}".rstrip(": ")

@@ -15,7 +15,7 @@ from importlib import metadata
 
 from bt_probe.bt.ports import PortedBehaviour
 from bt_probe.bt.registry import NodeType, Registry, from_behaviour_class
-from bt_probe.errors import BtProbeError
+from bt_probe.errors import BtProbeError, import_failure
 
 GROUP = "bt_probe.behaviours"
 
@@ -52,10 +52,7 @@ def _types_from(ep: metadata.EntryPoint) -> list[NodeType]:
     try:
         obj = ep.load()
     except Exception as e:
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        raise RegistryError(
-            f"{_describe(ep)} failed to import: {type(e).__name__}: {msg}".rstrip(": ")
-        ) from None
+        raise RegistryError(import_failure(_describe(ep), e)) from None
     if isinstance(obj, type):
         if issubclass(obj, PortedBehaviour):
             return [from_behaviour_class(obj, obj.KIND, _origin(ep))]

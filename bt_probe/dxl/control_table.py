@@ -18,6 +18,7 @@ table as it was):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from bt_probe.dxl import protocol as p
 
@@ -57,30 +58,14 @@ class Item:
         return self.low <= value <= high
 
 
-def _eeprom(
-    addr: int,
-    size: int,
-    name: str,
-    access: str = "RW",
-    default: int = 0,
-    low: int = 0,
-    high: int | None = None,
-    signed: bool = False,
-) -> Item:
-    return Item(addr, size, name, access, "EEPROM", default, low, high, signed)
+def _eeprom(addr: int, size: int, name: str, access: str = "RW", *rest: Any, **kw: Any) -> Item:
+    """An EEPROM item: (address, size, name, access, default, low, high, signed)."""
+    return Item(addr, size, name, access, "EEPROM", *rest, **kw)
 
 
-def _ram(
-    addr: int,
-    size: int,
-    name: str,
-    access: str = "RW",
-    default: int = 0,
-    low: int = 0,
-    high: int | None = None,
-    signed: bool = False,
-) -> Item:
-    return Item(addr, size, name, access, "RAM", default, low, high, signed)
+def _ram(addr: int, size: int, name: str, access: str = "RW", *rest: Any, **kw: Any) -> Item:
+    """A RAM item: (address, size, name, access, default, low, high, signed)."""
+    return Item(addr, size, name, access, "RAM", *rest, **kw)
 
 
 _ITEMS: list[Item] = [

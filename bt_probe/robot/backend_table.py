@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import TYPE_CHECKING, Any
 
-from bt_probe.errors import RunError
+from bt_probe.errors import RunError, import_failure
 from bt_probe.robot.backend import CAPABILITY_METHODS, BackendOption, Capability
 
 if TYPE_CHECKING:
@@ -89,10 +89,7 @@ def _entry(ep: metadata.EntryPoint) -> BackendEntry:
     try:
         cls = ep.load()
     except Exception as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        raise BackendTableError(
-            f"{_describe(ep)} failed to import: {type(e).__name__}: {first}".rstrip(": ")
-        ) from None
+        raise BackendTableError(import_failure(_describe(ep), e)) from None
     if not isinstance(cls, type):
         raise BackendTableError(f"{_describe(ep)} is not a class")
     options = tuple(getattr(cls, "OPTIONS", ()))

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,7 @@ from py_trees.common import Status
 
 from bt_probe.behaviours import probing
 from bt_probe.behaviours.base import Task, WalkBehaviour
-from bt_probe.behaviours.manoeuvres import on_ground
+from bt_probe.behaviours.manoeuvres import Walker, on_ground
 from bt_probe.collapse.dataset import ProbeParams, ProbeRow
 from bt_probe.collapse.profile import Detector, ProbeProfile
 from bt_probe.collapse.threshold import ThresholdDetector
@@ -132,17 +132,27 @@ class PoseOverProbe(WalkBehaviour):
         self.leg, self.at_push = leg, at_push
 
     def run(self) -> Task:
-        w = self.walker
-        i = w.robot.index(self.leg)
-        target_xy = probing.probe_target(w, self.leg)
-        point = on_ground(target_xy)
-        if (yield from probing.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
+        i, point = yield from _over_the_probe_point(self.walker, self.leg)
+        if point is None:
             return Status.FAILURE
-        if not probing.reachable(w, i, point):
-            return Status.FAILURE
-        yield from probing.lift_over(w, i, point)
         self.at_push(i, point.copy())
         return Status.SUCCESS
+
+
+def _over_the_probe_point(
+    w: Walker, leg: str
+) -> Generator[None, None, tuple[int, np.ndarray | None]]:
+    """ProbeStep's moves before its push: pose for the probe, refuse a point out of reach,
+    lift the foot over it. Returns the leg's index and the probe point (None: no push)."""
+    i = w.robot.index(leg)
+    target_xy = probing.probe_target(w, leg)
+    point = on_ground(target_xy)
+    if (yield from probing.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
+        return i, None
+    if not probing.reachable(w, i, point):
+        return i, None
+    yield from probing.lift_over(w, i, point)
+    return i, point
 
 
 class Push(WalkBehaviour):
@@ -169,15 +179,10 @@ class FullProbe(WalkBehaviour):
 
     def run(self) -> Task:
         w = self.walker
-        i = w.robot.index(self.leg)
-        target_xy = probing.probe_target(w, self.leg)
-        point = on_ground(target_xy)
-        if (yield from probing.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
+        i, point = yield from _over_the_probe_point(w, self.leg)
+        if point is None:
             return Status.FAILURE
-        if not probing.reachable(w, i, point):
-            return Status.FAILURE
-        yield from probing.lift_over(w, i, point)
-        own = probing.target_force(w, i, target_xy)  # "untested" is judged against this
+        own = probing.target_force(w, i, point[:2])  # "untested" is judged against this
         self.profile = yield from probing.push(w, i, point, self.force)
         verdict = probing.decide(
             self.decider, self.profile, own, w.robot.desc.motion.probe_min_fraction
