@@ -20,13 +20,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.kinematics import leg_kinematics
 from bt_probe.model.materials import Material
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
 from bt_probe.robot.backend import BackendOption, Capability, CollapseEvent, Sensing, Truth
-from bt_probe.walk.force_model import equilibrium_loads
+from bt_probe.walk.force_model import equilibrium_loads, first_guess
 from bt_probe.walk.geometry import stability_margin
 
 #: A foot held within this distance of the surface level is standing there (m).
@@ -72,7 +72,7 @@ class KinematicBackend:
     def start(self, robot: RobotDescription, body: Pose, q: list[np.ndarray]) -> None:
         self.robot = robot
         self.period = robot.control_period
-        self.legs = [LegKinematics(leg) for leg in robot.legs]
+        self.legs = [leg_kinematics(leg) for leg in robot.legs]
         self.leg_k = robot.stance.leg_stiffness
         self.loads = np.zeros(len(self.legs))
         self._unsupported_for = np.zeros(len(self.legs))
@@ -94,10 +94,10 @@ class KinematicBackend:
             np.array([leg.fk(qi) for leg, qi in zip(self.legs, self.q, strict=True)])
         )
 
-    def _ground(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per foot: whether solid ground is under it, and its ground stiffness (N/m)."""
+    def _ground(self, xy: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per foot: whether solid ground is under it, and its ground stiffness (N/m);
+        `region` is the region under each foot (-1: none)."""
         on = self.testbed.on_platform(xy)
-        region = self.testbed.region_index(xy)
         k = np.full(len(xy), self.testbed.surface.stiffness)
         for i, r in enumerate(region):
             if r >= 0:
@@ -111,24 +111,27 @@ class KinematicBackend:
         descent = np.zeros(len(feet)) if self._last_z is None else self._last_z - feet[:, 2]
         self._last_z = feet[:, 2].copy()
         xy = feet[:, :2]
-        solid, k_ground = self._ground(xy)
+        region = self.testbed.region_index(xy)
+        solid, k_ground = self._ground(xy, region)
         k = 1.0 / (1.0 / self.leg_k + 1.0 / k_ground)
         depth = -feet[:, 2]  # below the surface > 0; a foot above it is engaged only by sag
         for _ in range(len(self.testbed.regions) + 1):
             loads = _spring_equilibrium(self.body.xy, xy, k, depth, solid, self.robot.weight)
-            broke = self._check_collapse(loads, xy, descent)
+            broke = self._check_collapse(loads, region, descent)
             if broke is None:
                 break
             solid[broke] = False
         self.loads = loads
         self._check_fall(feet, solid, loads)
 
-    def _check_collapse(self, loads: np.ndarray, xy: np.ndarray, descent: np.ndarray) -> int | None:
+    def _check_collapse(
+        self, loads: np.ndarray, region: np.ndarray, descent: np.ndarray
+    ) -> int | None:
         """Latch the first collapsible patch loaded past its strength; the foot on it.
 
-        The foot was probing when it was being driven down (`descent` over the last period
-        over PROBING_STEP), as the PyBullet backend tells a probe from a step."""
-        region = self.testbed.region_index(xy)
+        `region` is the region under each foot. The foot was probing when it was being driven
+        down (`descent` over the last period over PROBING_STEP), as the PyBullet backend tells
+        a probe from a step."""
         for i in np.flatnonzero(loads > 0.0):
             r = int(region[i])
             if r < 0 or self.collapsed[r] or loads[i] <= self.testbed.regions[r].strength:
@@ -160,11 +163,12 @@ class KinematicBackend:
             self.fell = f"tipped over at t={self._time:.2f} s (CoM outside the loaded feet)"
 
     def sense(self) -> Sensing:
-        tau = []
-        rot = self.body.rotation()
-        for i, leg in enumerate(self.legs):
-            force_world = np.array([0.0, 0.0, -self.loads[i]])
-            tau.append(leg.measured_torques_for_force(self.q[i], rot.T @ force_world))
+        """Joint angles as commanded; torques a torque sensor would read for the model's
+        loads (the body is level, so a foot's vertical load is its body-frame z force)."""
+        tau = [
+            leg.measured_torques_for_force(qi, np.array((0.0, 0.0, -load)))
+            for leg, qi, load in zip(self.legs, self.q, self.loads.tolist(), strict=True)
+        ]
         return Sensing(self._time, [qi.copy() for qi in self.q], tau)
 
     def truth(self) -> Truth:
@@ -217,7 +221,13 @@ def _spring_equilibrium(
     idx = np.flatnonzero(solid)
     if idx.size == 0:
         return loads
+    cx, cy = com.tolist()
+    target = (weight * 1.0, weight * cx, weight * cy)
+    xs, ys = xy[idx, 0].tolist(), xy[idx, 1].tolist()
+    quick = first_guess(xs, ys, k[idx].tolist(), depth[idx].tolist(), target)
+    if quick is not None:
+        loads[idx] = quick
+        return loads
     rows = np.vstack([np.ones(idx.size), xy[idx, 0], xy[idx, 1]])
-    target = weight * np.array([1.0, com[0], com[1]])
-    loads[idx], _ = equilibrium_loads(rows, target, k[idx], depth[idx])
+    loads[idx], _ = equilibrium_loads(rows, np.array(target), k[idx], depth[idx])
     return loads

@@ -88,7 +88,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from bt_probe.model.kinematics import LegKinematics
+from bt_probe.model.kinematics import leg_kinematics
 from bt_probe.model.materials import Material
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
@@ -263,7 +263,7 @@ class PyBulletBackend:
         if self.client is not None:
             raise RuntimeError("PyBulletBackend.start() called twice; make a new backend")
         self.desc = robot
-        self.legs = [LegKinematics(leg) for leg in robot.legs]
+        self.legs = [leg_kinematics(leg) for leg in robot.legs]
         self.substeps = max(1, round(robot.control_period * PHYSICS_HZ))
         self.client = pb.connect(pb.GUI if self.gui else pb.DIRECT)
         if self.client < 0:

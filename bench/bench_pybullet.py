@@ -142,6 +142,23 @@ def walk(testbed_name: str, repeats: int) -> dict[str, Any]:
     }
 
 
+def overhead(testbed_name: str) -> dict[str, Any]:
+    """One walk and its baseline (the start pose held for the same physics steps): the
+    controller's overhead, walk wall time over the baseline's (what bench_speed compares)."""
+    first = walk(testbed_name, 1)
+    substeps = max(1, round(load_robot("hexapod").control_period * pybullet_sim.PHYSICS_HZ))
+    periods = round(first["sim_time_s"] * pybullet_sim.PHYSICS_HZ / substeps)
+    base = baseline(testbed_name, periods)
+    return {
+        "walk_wall_s": first["median_wall_s"],
+        "baseline_wall_s": base["wall_s"],
+        "overhead": round(first["median_wall_s"] / base["wall_s"], 3),
+        "over_bare_physics": round(first["loop_wall_s"] / base["bare_step_simulation_s"], 3),
+        "outcome": first["outcome"],
+        "sim_time_s": first["sim_time_s"],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--testbed", default="experiment-a")

@@ -4,6 +4,8 @@ loading, the shipped model, use in a walk."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +23,7 @@ from bt_probe.collapse.dataset import (
 )
 from bt_probe.collapse.features import FEATURE_NAMES
 from bt_probe.collapse.profile import ProbeProfile
+from bt_probe.files.resources import data_dir
 
 DATA = Path(__file__).resolve().parents[1] / "bt_probe" / "data" / "probes" / "probes.csv"
 PB_DATA = DATA.with_name("probes_pybullet.csv")
@@ -308,3 +311,44 @@ def test_generate_gives_the_same_rows_for_any_number_of_workers():
     parallel = generate(plan, "kinematic", workers=2, progress=done.append)
     assert parallel == generate(plan, "kinematic", workers=1)
     assert [r.params for r in parallel] == plan and done[-1] == len(plan)
+
+
+def test_one_probe_arithmetic_matches_predict_proba_on_every_shipped_probe(shipped):
+    files = ("probes.csv", "probes_pybullet.csv")
+    X = np.vstack([read_dataset(data_dir("probes") / f).X for f in files])
+    one = shipped.one_probe
+    assert one is not None  # the shipped card holds the decision's numbers for this file
+    reference = shipped.probability(X)  # scikit-learn's predict_proba on the skops model
+    one_by_one = np.array([one.probability(x) for x in X])
+    np.testing.assert_allclose(one_by_one, reference, rtol=0, atol=1e-12)
+    assert np.array_equal(one_by_one >= shipped.threshold, reference >= shipped.threshold)
+    built_here = cs._OneProbe.of(shipped.model)  # the numbers straight from the model
+    assert built_here is not None
+    assert built_here.to_card(shipped.model_sha256) == shipped.card["decision"]
+
+
+def test_a_walk_decides_without_scikit_learn_and_a_stale_card_is_not_trusted(tmp_path):
+    code = (
+        "import sys\n"
+        "from bt_probe.collapse.svm import load\n"
+        "d = load()\n"
+        "from bt_probe.collapse.profile import ProbeProfile\n"
+        "p = ProbeProfile([0.0, 0.1], [30.0, 31.0], [0.001, 0.001])\n"
+        "d.decide(p)\n"
+        "print('sklearn' in sys.modules, 'skops' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.split() == ["False", "False"], out.stderr
+    # the card beside another model file: its numbers are not used, the model file is loaded
+    model = tmp_path / "m.skops"
+    model.write_bytes(cs.default_model_path().read_bytes() + b"")
+    card = json.loads(cs.card_path_for(cs.default_model_path()).read_text())
+    card["decision"]["model_sha256"] = "0" * 64
+    cs.card_path_for(model).write_text(json.dumps(card))
+    stale = cs.load(model)
+    assert stale.one_probe is not None and stale._model is not None  # loaded in full
+    card["decision"]["model_sha256"] = stale.model_sha256
+    card["decision"]["scale"] = [1.0, 2.0]
+    cs.card_path_for(model).write_text(json.dumps(card))
+    with pytest.raises(cs.ModelError, match=r"m\.card\.json: decision\.scale: shape"):
+        cs.load(model)

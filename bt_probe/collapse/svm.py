@@ -19,10 +19,13 @@ checks the pipeline is the one expected (a model file of the earlier
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
+import math
 import warnings
 import zipfile
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -85,12 +88,37 @@ class SVMDetector:
 
     name = "svm"
 
-    def __init__(self, model: Any, threshold: float = THRESHOLD, card: dict | None = None) -> None:
-        self.model = model
+    def __init__(
+        self,
+        model: Any,
+        threshold: float = THRESHOLD,
+        card: dict | None = None,
+        *,
+        loader: Callable[[], Any] | None = None,
+        one_probe: _OneProbe | None = None,
+    ) -> None:
+        """`model` is the fitted pipeline; or None with `loader` to load it when first needed
+        and `one_probe`, the decision's arithmetic from the model card, to decide before."""
+        self._model = model
+        self._loader = loader
         self.threshold = threshold
         self.card = card or {}
-        self._col = int(list(model.classes_).index(1))
         self.model_sha256: str | None = None
+        if one_probe is not None:
+            self._fast = one_probe
+
+    @property
+    def model(self) -> Any:
+        """The fitted scikit-learn pipeline (loaded from its file on first use)."""
+        if self._model is None:
+            if self._loader is None:
+                raise ModelError("the detector has no model")
+            self._model = self._loader()
+        return self._model
+
+    @property
+    def _col(self) -> int:
+        return int(list(self.model.classes_).index(1))
 
     @property
     def svc(self) -> Any:
@@ -109,8 +137,138 @@ class SVMDetector:
 
     def decide(self, profile: ProbeProfile) -> Decision:
         f = profile.features()
-        p = float(self.probability(f)[0])
+        fast = self._fast
+        p = fast.probability(f) if fast is not None else float(self.probability(f)[0])
         return Decision(p >= self.threshold, tuple(float(v) for v in f), round(p, 6), self.name)
+
+    @functools.cached_property
+    def _fast(self) -> _OneProbe | None:
+        """The pipeline's arithmetic for one probe, where the model has the shipped form."""
+        return _OneProbe.of(self.model)
+
+    @property
+    def one_probe(self) -> _OneProbe | None:
+        """What decides a single probe (None: scikit-learn's predict_proba does)."""
+        return self._fast
+
+
+class _OneProbe:
+    """P(collapsed) of one probe from the fitted pipeline's numbers, without scikit-learn's
+    per-call checks (which cost a millisecond a probe): scale, the RBF kernel against each
+    support vector (its squared distance written as libsvm writes it), the decision value,
+    the sigmoid. The same arithmetic as `predict_proba`, to rounding (checked against it on
+    every shipped probe, `tests/test_collapse_svm.py`)."""
+
+    def __init__(
+        self,
+        mean: np.ndarray,
+        scale: np.ndarray,
+        support_vectors: np.ndarray,
+        dual_coef: np.ndarray,
+        intercept: float,
+        gamma: float,
+        a: float,
+        b: float,
+    ) -> None:
+        self.mean, self.scale = mean, scale
+        self.sv = np.asarray(support_vectors, dtype=float)
+        self.sv_sq = np.einsum("ij,ij->i", self.sv, self.sv)
+        self.coef = np.asarray(dual_coef, dtype=float)
+        self.intercept = intercept
+        self.gamma = gamma
+        self.a, self.b = a, b
+
+    #: The keys of the model card's "decision" block, and what each holds.
+    CARD_KEYS = (
+        "form",
+        "model_sha256",
+        "mean",
+        "scale",
+        "support_vectors",
+        "dual_coef",
+        "intercept",
+        "gamma",
+        "sigmoid_a",
+        "sigmoid_b",
+    )
+    FORM = "standard-scaler rbf-svc sigmoid"
+
+    def to_card(self, model_sha256: str) -> dict[str, Any]:
+        """The numbers of this decision for the model card, tied to the model file by hash."""
+        return {
+            "form": self.FORM,
+            "model_sha256": model_sha256,
+            "mean": self.mean.tolist(),
+            "scale": self.scale.tolist(),
+            "support_vectors": self.sv.tolist(),
+            "dual_coef": self.coef.tolist(),
+            "intercept": self.intercept,
+            "gamma": self.gamma,
+            "sigmoid_a": self.a,
+            "sigmoid_b": self.b,
+        }
+
+    @classmethod
+    def from_card(cls, block: Any, model_sha256: str, where: Path) -> _OneProbe | None:
+        """The decision a card describes, if it describes the model file with that hash (None
+        for another file, e.g. a card left beside a retrained model); ModelError naming the
+        card and key when the block is malformed."""
+        if not isinstance(block, dict) or block.get("model_sha256") != model_sha256:
+            return None
+
+        def numbers(key: str, shape: tuple[int, ...]) -> np.ndarray:
+            try:
+                a = np.asarray(block[key], dtype=float)
+            except (KeyError, TypeError, ValueError):
+                raise ModelError(f"{where}: decision.{key}: missing or not numbers") from None
+            if a.shape[1:] != shape[1:] or (shape and shape[0] >= 0 and a.shape != shape):
+                raise ModelError(f"{where}: decision.{key}: shape {a.shape}, expected {shape}")
+            if not np.isfinite(a).all():
+                raise ModelError(f"{where}: decision.{key}: not finite")
+            return a
+
+        if block.get("form") != cls.FORM:
+            raise ModelError(f"{where}: decision.form: expected {cls.FORM!r}")
+        sv = numbers("support_vectors", (-1, N_FEATURES))
+        return cls(
+            numbers("mean", (N_FEATURES,)),
+            numbers("scale", (N_FEATURES,)),
+            sv,
+            numbers("dual_coef", (len(sv),)),
+            float(numbers("intercept", ())),
+            float(numbers("gamma", ())),
+            float(numbers("sigmoid_a", ())),
+            float(numbers("sigmoid_b", ())),
+        )
+
+    @classmethod
+    def of(cls, model: Any) -> _OneProbe | None:
+        """For scaling + a calibrated RBF SVC with one sigmoid; None for any other form."""
+        try:
+            scaler, last = model.steps[0][1], model.steps[-1][1]
+            (inner,) = last.calibrated_classifiers_
+            (sigmoid,) = inner.calibrators
+            svc = inner.estimator
+            if svc.kernel != "rbf" or list(svc.classes_) != [0, 1]:
+                return None
+            return cls(
+                np.asarray(scaler.mean_, dtype=float),
+                np.asarray(scaler.scale_, dtype=float),
+                np.asarray(svc.support_vectors_, dtype=float),
+                np.asarray(svc.dual_coef_, dtype=float)[0],
+                float(svc.intercept_[0]),
+                float(svc._gamma),
+                float(sigmoid.a_),
+                float(sigmoid.b_),
+            )
+        except (AttributeError, TypeError, ValueError):
+            return None
+
+    def probability(self, features: np.ndarray) -> float:
+        z = (np.asarray(features, dtype=float) - self.mean) / self.scale
+        d2 = self.sv_sq + float(z @ z) - 2.0 * (self.sv @ z)
+        value = float(self.coef @ np.exp(-self.gamma * d2)) + self.intercept
+        return float(1.0 / (1.0 + math.exp(self.a * value + self.b)))
 
 
 def svc_of(model: Any) -> Any:
@@ -158,20 +316,69 @@ def save(model: Any, card: dict, path: str | Path) -> tuple[Path, Path]:
         bad = sorted(file_types(tmp) - set(ALLOWED_TYPES))
         if bad:
             raise ModelError(f"{path}: refusing to save a model holding {bad[0]}")
-        atomic.write_json(cpath, card)
+        atomic.write_json(
+            cpath, with_decision(card, model, hashlib.sha256(tmp.read_bytes()).hexdigest())
+        )
     return path, cpath
+
+
+def with_decision(card: dict, model: Any, model_sha256: str) -> dict:
+    """`card` with the one-probe decision's numbers (`_OneProbe`), tied to the model file by
+    its sha256: a walk decides probes from them without importing scikit-learn and skops."""
+    one = _OneProbe.of(model)
+    out = {k: v for k, v in card.items() if k != "decision"}
+    if one is not None:
+        out["decision"] = one.to_card(model_sha256)
+    return out
 
 
 def load(path: str | Path | None = None, threshold: float | None = None) -> SVMDetector:
     """The detector in a model file (the shipped one when `path` is None).
 
+    When the card beside the file holds the decision's numbers for this very file (same
+    sha256), probes are decided from them and the model itself is loaded only when asked for
+    (`SVMDetector.model`: batch probabilities, training reports); a walk then needs neither
+    scikit-learn nor skops. Otherwise the model is loaded now.
+
     Raises:
         ModelError: the file is missing or not a skops file, it holds a type outside
-            `ALLOWED_TYPES` (named, with the file), or it is not the expected pipeline.
+            `ALLOWED_TYPES` (named, with the file), or it is not the expected pipeline; the
+            card is not JSON, or its decision block is malformed.
     """
+    path = default_model_path() if path is None else Path(path)
+    try:
+        sha = hashlib.sha256(path.read_bytes()).hexdigest()
+    except FileNotFoundError:
+        raise ModelError(f"{path}: no such model file") from None
+    except OSError as e:
+        raise ModelError(f"{path}: cannot read the model file: {e.strerror or e}") from None
+    card: dict = {}
+    cpath = card_path_for(path)
+    if cpath.exists():
+        try:
+            card = json.loads(cpath.read_text(encoding="utf-8"))
+        except ValueError as e:
+            raise ModelError(f"{cpath}: not valid JSON: {e}") from None
+        if not isinstance(card, dict):
+            raise ModelError(f"{cpath}: not a model card (a JSON object)")
+    if threshold is None:
+        threshold = float(card.get("threshold", THRESHOLD))
+    one = _OneProbe.from_card(card.get("decision"), sha, cpath)
+    if one is not None:
+        detector = SVMDetector(
+            None, threshold, card, loader=lambda: _load_model(path), one_probe=one
+        )
+    else:
+        detector = SVMDetector(_load_model(path), threshold, card)
+    # which model file decided a run's probes goes into its record
+    detector.model_sha256 = sha
+    return detector
+
+
+def _load_model(path: Path) -> Any:
+    """The pipeline in a skops file: its types checked before anything is built."""
     import skops.io as sio
 
-    path = default_model_path() if path is None else Path(path)
     bad = sorted(file_types(path) - set(ALLOWED_TYPES))
     if bad:
         raise ModelError(f"{path}: refusing to load: unexpected type {bad[0]} in the model file")
@@ -182,19 +389,7 @@ def load(path: str | Path | None = None, threshold: float | None = None) -> SVMD
     except Exception as e:  # skops raises many kinds on a damaged file
         raise ModelError(f"{path}: cannot load the model: {str(e).splitlines()[0]}") from None
     _check_pipeline(path, model)
-    card: dict = {}
-    cpath = card_path_for(path)
-    if cpath.exists():
-        try:
-            card = json.loads(cpath.read_text(encoding="utf-8"))
-        except ValueError as e:
-            raise ModelError(f"{cpath}: not valid JSON: {e}") from None
-    if threshold is None:
-        threshold = float(card.get("threshold", THRESHOLD))
-    detector = SVMDetector(model, threshold, card)
-    # which model file decided a run's probes goes into its record
-    detector.model_sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
-    return detector
+    return model
 
 
 def _check_pipeline(path: Path, model: Any) -> None:

@@ -16,7 +16,9 @@ first, for a physical robot whose motors carry the legs' weight as well as the f
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +42,7 @@ _STALL_WINDOW = 8  # iterations without a 2 % improvement end an attempt early.
 _SEED_TABLE_SIZE = 4096  # postures sampled once per leg; restarts start from the nearest feet.
 _SEED_TABLE_SEED = 20240611  # fixed: restarts, like everything else, are deterministic.
 _N_RESTARTS = 8  # restart attempts after a failed warm start.
+_RECENT_CHAINS = 8  # chains remembered per leg (see LegKinematics._chain)
 
 #: An IK solution further than this from its target counts as a workspace violation (m).
 IK_TOLERANCE = 2e-3
@@ -90,6 +93,40 @@ def _dls_step(J: FloatArray, e: FloatArray, z: FloatArray) -> FloatArray:
     return J.T @ y + z
 
 
+def _outside(x: float, lo: float, hi: float) -> bool:
+    return not lo <= x <= hi
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
+def _dot(u: tuple[float, ...] | list[float], v: tuple[float, ...] | list[float]) -> float:
+    return sum(map(operator.mul, u, v))
+
+
+def _least_squares_force(J: FloatArray, tau: FloatArray) -> FloatArray | None:
+    """F minimising |J^T F - tau| for a 3 x n Jacobian of full row rank: (J J^T)^-1 J tau,
+    the 3 x 3 solve in closed form (the hot path of sensing); None when J J^T is singular."""
+    A = (J @ J.T).tolist()
+    r0, r1, r2 = (J @ tau).tolist()
+    a, b, c = A[0]
+    d, f = A[1][1], A[1][2]
+    g = A[2][2]
+    c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
+    c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
+    det = a * c00 + b * c01 + c * c02
+    if not abs(det) > 1e-12 * max(a * d * g, 1e-300):
+        return None
+    return np.array(
+        (
+            (c00 * r0 + c01 * r1 + c02 * r2) / det,
+            (c01 * r0 + c11 * r1 + c12 * r2) / det,
+            (c02 * r0 + c12 * r1 + c22 * r2) / det,
+        )
+    )
+
+
 def workspace_radius(leg: LegSpec, dz: float, margin: float) -> float:
     """Radius (m) of the leg's workspace circle on a plane `dz` below/above the hip.
 
@@ -100,6 +137,34 @@ def workspace_radius(leg: LegSpec, dz: float, margin: float) -> float:
     if s <= 0.0:
         return 0.0
     return max(0.0, math.sqrt(s) - margin)
+
+
+@functools.lru_cache(maxsize=64)
+def leg_kinematics(leg: LegSpec) -> LegKinematics:
+    """The one LegKinematics of a leg description, shared by the Robot and the backends so that
+    a posture's chain is walked once per tick, whoever asks."""
+    return LegKinematics(leg)
+
+
+class _Chain:
+    """One posture's foot position (body frame) and Jacobian rows, as plain floats; the
+    Jacobian as a read-only array on first request."""
+
+    __slots__ = ("_array", "foot", "rows")
+
+    def __init__(
+        self, foot: tuple[float, float, float], rows: tuple[tuple[float, ...], ...]
+    ) -> None:
+        self.foot = foot
+        self.rows = rows
+        self._array: FloatArray | None = None
+
+    def jacobian(self) -> FloatArray:
+        if self._array is None:
+            J = np.array(self.rows)
+            J.flags.writeable = False
+            self._array = J
+        return self._array
 
 
 class LegKinematics:
@@ -136,15 +201,24 @@ class LegKinematics:
         self._hip = tuple(self.hip.tolist())
         self._table: tuple[FloatArray, FloatArray] | None = None
         self._masses = tuple(float(j.mass) for j in leg.joints)
+        #: The last few chains walked, by joint angles: within a tick IK's last iterate, the
+        #: backend's FK and torques and the Robot's sensing all ask for the same posture.
+        self._recent: dict[tuple[float, ...], _Chain] = {}
+        self._lower, self._upper = tuple(self.lower.tolist()), tuple(self.upper.tolist())
+        self._rest = tuple(self.rest.tolist())
 
     # ------------------------------------------------------------------ forward kinematics
 
-    def _chain(self, q: FloatArray) -> tuple[tuple[float, float, float], FloatArray]:
-        """Foot position and the analytic Jacobian, walking the chain once in plain floats."""
+    def _walk(self, angles: tuple[float, ...]) -> _Chain:
+        """Foot position and Jacobian rows for `angles`, walking the chain once in plain
+        floats, or recalled when the same angles were asked for lately."""
+        recent = self._recent.get(angles)
+        if recent is not None:
+            return recent
         x, y, z = self._mount
         px, py, pz = self._hip
         joints: list[tuple[float, float, float, tuple[float, float, float]]] = []
-        for (axis, off, link), qi in zip(self._joint_data, q.tolist(), strict=True):
+        for (axis, off, link), qi in zip(self._joint_data, angles, strict=True):
             a = qi + off
             c, s = math.cos(a), math.sin(a)
             if axis == 2:  # yaw about z: x' = c x + s y, y' = -s x + c y
@@ -167,13 +241,22 @@ class LegKinematics:
                 w = x
             joints.append((px, py, pz, w))
             px, py, pz = px + link * x[0], py + link * x[1], pz + link * x[2]
-        J = np.empty((3, self.n))
-        for i, (jx, jy, jz, w) in enumerate(joints):
+        j0, j1, j2 = [], [], []
+        for jx, jy, jz, w in joints:
             rx, ry, rz = px - jx, py - jy, pz - jz
-            J[0, i] = w[1] * rz - w[2] * ry
-            J[1, i] = w[2] * rx - w[0] * rz
-            J[2, i] = w[0] * ry - w[1] * rx
-        return (px, py, pz), J
+            j0.append(w[1] * rz - w[2] * ry)
+            j1.append(w[2] * rx - w[0] * rz)
+            j2.append(w[0] * ry - w[1] * rx)
+        chain = _Chain((px, py, pz), (tuple(j0), tuple(j1), tuple(j2)))
+        if len(self._recent) >= _RECENT_CHAINS:
+            del self._recent[next(iter(self._recent))]
+        self._recent[angles] = chain
+        return chain
+
+    def _chain(self, q: FloatArray) -> tuple[tuple[float, float, float], FloatArray]:
+        """Foot position and the analytic Jacobian (read-only array) for joint angles `q`."""
+        chain = self._walk(tuple(q.tolist()))
+        return chain.foot, chain.jacobian()
 
     def fk(self, q: ArrayLike) -> FloatArray:
         """Foot position (3,) in the body frame for joint angles `q` (n,)."""
@@ -237,15 +320,16 @@ class LegKinematics:
             best found).
         """
         t = np.asarray(target, dtype=float)
-        start = self.rest if q0 is None else np.asarray(q0, dtype=float)
-        best = self._solve(t, np.clip(start, self.lower, self.upper), tol, max_iter)
+        start = self._rest if q0 is None else np.asarray(q0, dtype=float).tolist()
+        bounds = zip(start, self._lower, self._upper, strict=True)
+        best = self._solve(t, tuple(min(max(a, lo), hi) for a, lo, hi in bounds), tol, max_iter)
         if best.converged or float(np.linalg.norm(t - self.hip)) > self.leg.reach:
             # Beyond `reach` nothing is promised: no restarts, so a target past the workspace
             # edge costs one attempt per tick, not many.
             return best
         total = best.iterations
         for seed in self._restart_seeds(t):
-            result = self._solve(t, seed, tol, max_iter)
+            result = self._solve(t, tuple(seed.tolist()), tol, max_iter)
             total += result.iterations
             if result.error < best.error:
                 best = result
@@ -253,36 +337,61 @@ class LegKinematics:
                 break
         return IKResult(best.q, best.error, best.converged, total)
 
-    def _solve(self, target: FloatArray, q: FloatArray, tol: float, max_iter: int) -> IKResult:
-        """One DLS attempt from `q` (already within limits)."""
-        lower, upper, rest = self.lower, self.upper, self.rest
+    def _solve(
+        self, target: FloatArray, angles: tuple[float, ...], tol: float, max_iter: int
+    ) -> IKResult:
+        """One DLS attempt from `angles` (already within limits), in plain floats: a few
+        iterations per leg and tick, the hot path of every control period."""
+        lower, upper, rest = self._lower, self._upper, self._rest
         tx, ty, tz = target.tolist()
-        q = q.copy()
         best_err = math.inf
         stall = 0
+        lam2 = _DAMPING * _DAMPING
         for it in range(max_iter + 1):
-            (px, py, pz), J = self._chain(q)
+            chain = self._walk(angles)
+            px, py, pz = chain.foot
             ex, ey, ez = tx - px, ty - py, tz - pz
             err = math.sqrt(ex * ex + ey * ey + ez * ez)
             if err < tol or it == max_iter:
-                return IKResult(q, err, err < tol, it)
+                return IKResult(np.array(angles), err, err < tol, it)
             if err < 0.98 * best_err:
                 best_err, stall = err, 0
             else:
                 stall += 1
                 if stall >= _STALL_WINDOW:
-                    return IKResult(q, err, False, it)
+                    return IKResult(np.array(angles), err, False, it)
             scale = _MAX_TASK_STEP / err if err > _MAX_TASK_STEP else 1.0
-            e = np.array((ex * scale, ey * scale, ez * scale))
-            pull = np.minimum(np.maximum(_NULL_GAIN * (rest - q), -_NULL_STEP), _NULL_STEP)
-            dq = _dls_step(J, e, pull)
-            qn = q + dq
-            if bool(np.any(qn < lower)) or bool(np.any(qn > upper)):
-                dq = self._limited_step(q, J, e, pull, dq)
-            big = float(np.max(np.abs(dq)))
+            ex, ey, ez = ex * scale, ey * scale, ez * scale
+            pull = [
+                min(max(_NULL_GAIN * (r - a), -_NULL_STEP), _NULL_STEP)
+                for r, a in zip(rest, angles, strict=True)
+            ]
+            j0, j1, j2 = chain.rows
+            # dq = J^T (J J^T + lambda^2 I)^-1 (e - J pull) + pull, the 3 x 3 solve by cofactors
+            a, b, c = _dot(j0, j0) + lam2, _dot(j0, j1), _dot(j0, j2)
+            d, f = _dot(j1, j1) + lam2, _dot(j1, j2)
+            g = _dot(j2, j2) + lam2
+            r0, r1, r2 = ex - _dot(j0, pull), ey - _dot(j1, pull), ez - _dot(j2, pull)
+            c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
+            c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
+            det = a * c00 + b * c01 + c * c02
+            y0 = (c00 * r0 + c01 * r1 + c02 * r2) / det
+            y1 = (c01 * r0 + c11 * r1 + c12 * r2) / det
+            y2 = (c02 * r0 + c12 * r1 + c22 * r2) / det
+            dq = [u * y0 + v * y1 + w * y2 + z for u, v, w, z in zip(j0, j1, j2, pull, strict=True)]
+            moved = list(map(operator.add, angles, dq))
+            if any(map(_outside, moved, lower, upper)):
+                J = chain.jacobian()
+                dq = self._limited_step(
+                    np.array(angles), J, np.array((ex, ey, ez)), np.array(pull), np.array(dq)
+                ).tolist()
+                moved = list(map(operator.add, angles, dq))
+            big = max(map(abs, dq))
             if big > _MAX_JOINT_STEP:
-                dq *= _MAX_JOINT_STEP / big
-            q = np.minimum(np.maximum(q + dq, lower), upper)
+                k = _MAX_JOINT_STEP / big
+                dq = [s * k for s in dq]
+                moved = list(map(operator.add, angles, dq))
+            angles = tuple(map(_clamp, moved, lower, upper))
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _limited_step(
@@ -363,7 +472,11 @@ class LegKinematics:
         tau = self.calibrate(tau_measured)
         if gravity_body is not None:
             tau = tau - self.gravity_torques(q, gravity_body)
-        return np.asarray(np.linalg.lstsq(self.jacobian(q).T, tau, rcond=None)[0], np.float64)
+        J = self.jacobian(q)
+        force = _least_squares_force(J, tau)
+        if force is None:  # a singular leg (J J^T not invertible): the general solver
+            return np.asarray(np.linalg.lstsq(J.T, tau, rcond=None)[0], np.float64)
+        return force
 
     def gravity_torques(self, q: ArrayLike, gravity_body: ArrayLike) -> FloatArray:
         """Static joint torques (n,) that hold the leg's own links still against gravity.

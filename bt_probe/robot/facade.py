@@ -13,13 +13,13 @@ import numpy as np
 from bt_probe.model.kinematics import (
     IK_SOLVE_TOLERANCE,
     IK_TOLERANCE,
-    LegKinematics,
+    leg_kinematics,
     workspace_radius,
 )
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.robot.backend import Backend, Sensing
-from bt_probe.walk.force_model import predicted_forces
+from bt_probe.walk.force_model import _solve3, predicted_forces
 
 
 class Robot:
@@ -28,7 +28,7 @@ class Robot:
     def __init__(self, desc: RobotDescription, backend: Backend) -> None:
         self.desc = desc
         self.backend = backend
-        self.legs = [LegKinematics(leg) for leg in desc.legs]
+        self.legs = [leg_kinematics(leg) for leg in desc.legs]
         self.names = desc.leg_names
         self.n = len(self.legs)
         self.hips = np.array([k.hip for k in self.legs])
@@ -104,10 +104,25 @@ class Robot:
         feet = np.vstack([self.feet[st, :2], self.feet[touching, :2]])
         fixed = {st.size + k: float(self.loads[j]) for k, j in enumerate(touching)}
         predicted = predicted_forces(self.body.xy, feet, self.weight, fixed)[: st.size]
-        error = self.loads[st] - predicted
-        rows = np.vstack([np.ones(st.size), self.feet[st, 0], self.feet[st, 1]])
-        error -= rows.T @ np.linalg.lstsq(rows @ rows.T, rows @ error, rcond=None)[0]
-        step = m.load_levelling_gain * error / self.desc.stance.leg_stiffness
+        error = (self.loads[st] - predicted).tolist()
+        xs, ys = self.feet[st, 0].tolist(), self.feet[st, 1].tolist()
+        # take away the part of the error that changes total force or moment
+        s = float(len(xs))
+        sx, sy = sum(xs), sum(ys)
+        sxx = sum(x * x for x in xs)
+        sxy = sum(x * y for x, y in zip(xs, ys, strict=True))
+        syy = sum(y * y for y in ys)
+        e0 = sum(error)
+        e1 = sum(e * x for e, x in zip(error, xs, strict=True))
+        e2 = sum(e * y for e, y in zip(error, ys, strict=True))
+        lam = _solve3([[s, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]], (e0, e1, e2))
+        if lam is None:  # feet in a line: the general solver
+            rows = np.vstack([np.ones(st.size), self.feet[st, 0], self.feet[st, 1]])
+            err = np.asarray(error)
+            lam = tuple(np.linalg.lstsq(rows @ rows.T, rows @ err, rcond=None)[0].tolist())
+        l0, l1, l2 = lam
+        redistributing = [e - (l0 + l1 * x + l2 * y) for e, x, y in zip(error, xs, ys, strict=True)]
+        step = m.load_levelling_gain * np.array(redistributing) / self.desc.stance.leg_stiffness
         # A stance foot that carries nothing may stand over a hole: never lower it to look
         # for ground (that would hide the hole from the fall check and from the walk).
         unloaded = self.loads[st] < m.contact_force
@@ -126,11 +141,14 @@ class Robot:
         self.sensed = s
         rot = self.body.rotation()
         gravity = rot.T @ np.array([0.0, 0.0, -self.desc.gravity]) if self._link_weights else None
+        feet = np.empty((self.n, 3))
         for i, leg in enumerate(self.legs):
             force_body = leg.foot_force(s.q[i], s.tau[i], gravity_body=gravity)
-            # The foot pushes down on the ground; the load it carries is the reaction's z.
-            self.loads[i] = -(rot @ force_body)[2]
-            self.feet_measured[i] = self.body.to_world(leg.fk(s.q[i]))
+            # The foot pushes down on the ground; the load it carries is the reaction's z
+            # (the body is level: its z is the world's).
+            self.loads[i] = -force_body[2]
+            feet[i] = leg.fk(s.q[i])
+        self.feet_measured = self.body.to_world(feet)
         return s
 
     # -- commands ---------------------------------------------------------------------------

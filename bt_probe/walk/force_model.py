@@ -50,6 +50,9 @@ def equilibrium_loads(
     n = rows.shape[1]
     k = np.ones(n) if stiffness is None else stiffness
     d = np.zeros(n) if offset is None else offset
+    quick = _first_guess(rows, target, k, d)
+    if quick is not None:
+        return quick, True
 
     def dual(lam: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         c = np.maximum(d + lam @ rows, 0.0)
@@ -80,6 +83,107 @@ def equilibrium_loads(
         else:
             break  # no descent left: converged to rounding, or unbounded (no split exists)
     return f, float(np.abs(grad).max()) <= 1e-7 * scale
+
+
+def _solve3(h: list[list[float]], r: tuple[float, float, float]) -> tuple[float, ...] | None:
+    """x with h x = r for a symmetric 3 x 3 `h`, by cofactors; None when h is singular."""
+    (a, b, c), (_, d, f), (_, _, g) = h
+    c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
+    c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
+    det = a * c00 + b * c01 + c * c02
+    if not abs(det) > 1e-14 * abs(a * d * g) or det != det:
+        return None
+    r0, r1, r2 = r
+    return (
+        (c00 * r0 + c01 * r1 + c02 * r2) / det,
+        (c01 * r0 + c11 * r1 + c12 * r2) / det,
+        (c02 * r0 + c12 * r1 + c22 * r2) / det,
+    )
+
+
+def _first_guess(
+    rows: np.ndarray, target: np.ndarray, k: np.ndarray, d: np.ndarray
+) -> np.ndarray | None:
+    """`first_guess` for numpy arguments (rows: 1, x, y of each foot)."""
+    t0, t1, t2 = target.tolist()
+    f = first_guess(rows[1].tolist(), rows[2].tolist(), k.tolist(), d.tolist(), (t0, t1, t2))
+    return None if f is None else np.array(f)
+
+
+def first_guess(
+    xs: list[float],
+    ys: list[float],
+    k: list[float],
+    d: list[float],
+    target: tuple[float, float, float],
+) -> list[float] | None:
+    """The loads when the feet that the unconstrained plane loads are the right set (the
+    common case, every control period), in plain floats; None to take the general path.
+
+    The same two solves `equilibrium_loads` starts with (the plane over every foot, then over
+    the feet it loads, checked against the KKT conditions), written for three unknowns."""
+    t0, t1, t2 = target
+    lam = _plane(xs, ys, k, d, None, target)
+    if lam is None:
+        return None
+    l0, l1, l2 = lam
+    loaded = [di + l0 + l1 * x + l2 * y > 0.0 for x, y, di in zip(xs, ys, d, strict=True)]
+    if not any(loaded):
+        return None
+    lam = _plane(xs, ys, k, d, loaded, target)
+    if lam is None:
+        return None
+    l0, l1, l2 = lam
+    comp = [di + l0 + l1 * x + l2 * y for x, y, di in zip(xs, ys, d, strict=True)]
+    tol = 1e-12 * max(1.0, max(abs(c) for c in comp))
+    f0 = f1 = f2 = 0.0
+    f: list[float] = []
+    for c, u, ki, x, y in zip(comp, loaded, k, xs, ys, strict=True):
+        if u:
+            if c < -tol:
+                return None
+            fi = ki * c if c > 0.0 else 0.0
+            f0 += fi
+            f1 += fi * x
+            f2 += fi * y
+            f.append(fi)
+        elif c > tol:
+            return None
+        else:
+            f.append(0.0)
+    scale = max(abs(t0), abs(t1), abs(t2), 1e-9)
+    if max(abs(f0 - t0), abs(f1 - t1), abs(f2 - t2)) > 1e-9 * scale:
+        return None
+    return f
+
+
+def _plane(
+    xs: list[float],
+    ys: list[float],
+    k: list[float],
+    d: list[float],
+    use: list[bool] | None,
+    target: tuple[float, float, float],
+) -> tuple[float, ...] | None:
+    """The plane (a, b, c) balancing `target` on springs k pre-compressed by d, over the feet
+    in `use` (all when None): sum_i k_i (d_i + a + b x_i + c y_i) (1, x_i, y_i) = target."""
+    s = sx = sy = sxx = sxy = syy = r0 = r1 = r2 = 0.0
+    for i, (x, y, ki, di) in enumerate(zip(xs, ys, k, d, strict=True)):
+        if use is not None and not use[i]:
+            continue
+        kx, ky = ki * x, ki * y
+        s += ki
+        sx += kx
+        sy += ky
+        sxx += kx * x
+        sxy += kx * y
+        syy += ky * y
+        kd = ki * di
+        r0 += kd
+        r1 += kd * x
+        r2 += kd * y
+    t0, t1, t2 = target
+    return _solve3([[s, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]], (t0 - r0, t1 - r1, t2 - r2))
 
 
 def _polish(
@@ -131,6 +235,9 @@ def predicted_forces(
     out = np.zeros(n)
     if n == 0:
         return out
+    quick = _predicted_quick(c, feet, weight, fixed)
+    if quick is not None:
+        return np.array(quick)
     b = weight * np.array([1.0, c[0], c[1]])
     free = np.ones(n, dtype=bool)
     if fixed:
@@ -150,6 +257,31 @@ def predicted_forces(
             loads = np.zeros(idx.size)
             loads[loaded] = np.maximum(fit, 0.0)
     out[idx] = loads
+    return out
+
+
+def _predicted_quick(
+    com: np.ndarray, feet: np.ndarray, weight: float, fixed: dict[int, float] | None
+) -> list[float] | None:
+    """`predicted_forces` by `first_guess` in plain floats; None to take the general path."""
+    cx, cy = com.tolist()
+    xs, ys = feet[:, 0].tolist(), feet[:, 1].tolist()
+    b0, b1, b2 = weight * 1.0, weight * cx, weight * cy
+    out = [0.0] * len(xs)
+    free = list(range(len(xs)))
+    if fixed:
+        for i, f in fixed.items():
+            out[i] = max(f, 0.0)
+            b0, b1, b2 = b0 - out[i] * 1.0, b1 - out[i] * xs[i], b2 - out[i] * ys[i]
+        free = [i for i in free if i not in fixed]
+        if not free:
+            return out
+        xs, ys = [xs[i] for i in free], [ys[i] for i in free]
+    loads = first_guess(xs, ys, [1.0] * len(xs), [0.0] * len(xs), (b0, b1, b2))
+    if loads is None:
+        return None
+    for i, f in zip(free, loads, strict=True):
+        out[i] = f
     return out
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bt_probe.errors import RunError
-from bt_probe.model.kinematics import IK_SOLVE_TOLERANCE, LegKinematics
+from bt_probe.model.kinematics import IK_SOLVE_TOLERANCE, leg_kinematics
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
@@ -130,7 +130,7 @@ def start_pose(
     targets = body.to_body(feet)
     # Exactly Robot.start's cold solve (no levelling yet at the start): same guess, same tolerance.
     q = [
-        LegKinematics(leg).ik(targets[i], None, tol=IK_SOLVE_TOLERANCE).q
+        leg_kinematics(leg).ik(targets[i], None, tol=IK_SOLVE_TOLERANCE).q
         for i, leg in enumerate(desc.legs)
     ]
     return StartPose(body, feet, q)
