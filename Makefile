@@ -9,7 +9,8 @@ OUT    ?= runs/demo
 
 INSTALLED := build/installed
 
-.PHONY: venv sysdeps demo test lint format bench experiments clean installed lint-imports typecheck
+.PHONY: venv sysdeps demo test lint format bench experiments campaigns clean installed lint-imports \
+	typecheck
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "make: install Python 3.11+ ($(PYTHON) not found)"; exit 1; }
@@ -71,13 +72,23 @@ bench: venv
 	$(PY) bench/bench_pybullet.py
 	$(PY) bench/bench_servo_bus.py
 
-# The paper's three experiments (Sec. VII) on PyBullet, one after another (about an hour and a
-# half on one core); each writes summary.json and summary.md beside its runs.
+# Campaigns and experiments walk on Dask workers (the optional extra bt_probe[dask]; the dev
+# extra that `make test` installs has it too).
+WORKERS ?= 2
+
+# The paper's three experiments (Sec. VII) on PyBullet, on $(WORKERS) workers; each writes
+# summary.json and summary.md beside its runs (--force: they replace the last results).
 experiments: venv
-	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 5 --out runs/experiments/A
-	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 20 --jitter 0.02 --out runs/experiments/A-jitter
-	$(VENV)/bin/bt-probe experiment B --backend pybullet --runs 5 --out runs/experiments/B
-	$(VENV)/bin/bt-probe experiment C --backend pybullet --runs 5 --out runs/experiments/C
+	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 5 --workers $(WORKERS) --out runs/experiments/A --force
+	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 20 --jitter 0.02 --workers $(WORKERS) --out runs/experiments/A-jitter --force
+	$(VENV)/bin/bt-probe experiment B --backend pybullet --runs 5 --workers $(WORKERS) --out runs/experiments/B --force
+	$(VENV)/bin/bt-probe experiment C --backend pybullet --runs 5 --workers $(WORKERS) --out runs/experiments/C --force
+
+# The shipped walk over random terrain (docs/experiments/random.md): 1,000 kinematic and 100
+# PyBullet terrains. Interrupted, it resumes where it stopped.
+campaigns: venv
+	$(VENV)/bin/bt-probe campaign --terrains random:1000:7 --backend kinematic --workers $(WORKERS) --out runs/campaigns/random-kinematic
+	$(VENV)/bin/bt-probe campaign --terrains random:100:7 --backend pybullet --workers $(WORKERS) --out runs/campaigns/random-pybullet
 
 clean:
 	rm -rf runs build .pytest_cache .ruff_cache .mypy_cache .hypothesis

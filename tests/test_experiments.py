@@ -435,3 +435,18 @@ def test_pybullet_imports_quietly() -> None:
         done = subprocess.run([sys.executable, *argv], capture_output=True, text=True, check=True)
         assert "build time" not in done.stdout + done.stderr
     assert done.stdout == "done"
+
+
+def test_experiment_on_two_workers_gives_the_same_summary(tmp_path: Path) -> None:
+    import dataclasses
+
+    from bt_probe.run.engine import EngineSpec
+
+    serial = run_experiment("B", SHORT, tmp_path / "one")
+    parallel = run_experiment(
+        "B", dataclasses.replace(SHORT, engine=EngineSpec(workers=2)), tmp_path / "two"
+    )
+    assert parallel == serial
+    assert (tmp_path / "one" / "summary.md").read_text() == (
+        tmp_path / "two" / "summary.md"
+    ).read_text()

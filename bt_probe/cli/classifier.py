@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import os
 import shlex
 import sys
 import time
@@ -53,12 +52,7 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
     d.add_argument("--n", type=int, default=2100, help="number of probes")
     d.add_argument("--seed", type=int, default=0, help="random seed (recorded beside the CSV)")
     d.add_argument("--out", type=Path, required=True, help="CSV file; FILE.json beside it")
-    d.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        help="worker processes; the rows are the same for any number",
-    )
+    common.add_engine_arguments(d)
     t = sub.add_parser("train", help="train the SVM on datasets; MODEL + MODEL card JSON")
     t.add_argument(
         "--data",
@@ -123,10 +117,15 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         "materials.toml": _sha256(default_materials_path()),
     }
     t0 = time.perf_counter()
-    workers = max(1, min(args.workers, os.cpu_count() or 1))
+    engine = common.engine_spec(args)
+    workers = engine.workers
     with tqdm(total=len(plan), desc=f"{args.backend} probes", unit="probe", file=sys.stderr) as bar:
         rows = generate(
-            plan, args.backend, workers=workers, progress=lambda k: bar.update(k - bar.n)
+            plan,
+            args.backend,
+            workers=workers,
+            progress=lambda k: bar.update(k - bar.n),
+            scheduler=engine.scheduler,
         )
     wall = time.perf_counter() - t0
     path = write_dataset(rows, args.out)
@@ -141,7 +140,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         "label": "ground truth: the backend's record of whether the region gave way",
         "inputs_sha256": inputs,
         "generation_wall_s": round(wall, 1),
-        "workers": workers,
+        "engine": engine.describe(),
     }
     meta["note"] = NOTES.get(args.backend, OTHER_NOTE.format(backend=args.backend))
     meta_path = path.with_suffix(".json")

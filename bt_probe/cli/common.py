@@ -75,6 +75,9 @@ def setup_logging(verbosity: int) -> None:
         max(-1, min(verbosity, 2)), logging.DEBUG
     )
     logging.basicConfig(level=level, format="bt-probe: %(levelname)s: %(name)s: %(message)s")
+    # Dask's own chatter (workers starting, closing) only when asked for with -vv
+    for name in ("distributed", "dask"):
+        logging.getLogger(name).setLevel(level if verbosity >= 2 else logging.ERROR)
 
 
 # -- output directories ------------------------------------------------------------------
@@ -172,6 +175,27 @@ def add_backend_arguments(
     parser.set_defaults(**{_FLAGS_KEY: tuple(flags.values())})
 
 
+def options_by_backend(
+    args: argparse.Namespace, backends: tuple[str, ...]
+) -> dict[str, dict[str, Any]]:
+    """Each of `backends`' given options; one line for a flag none of them takes."""
+    out: dict[str, dict[str, Any]] = {b: {} for b in backends}
+    for f in getattr(args, _FLAGS_KEY, ()):
+        value = getattr(args, f.dest, None)
+        if value is None:
+            continue
+        mine = [b for b in backends if b in f.owners]
+        if not mine:
+            owners = " and ".join(f.owners)
+            raise RunError(
+                f"{f.option.flag} is an option of the {owners} backend, not of "
+                f"{', '.join(backends)}"
+            )
+        for b in mine:
+            out[b][f.option.name] = value
+    return out
+
+
 def backend_options(args: argparse.Namespace) -> dict[str, Any]:
     """The options given for `args.backend`; one line naming the flag when a given flag
     belongs to another backend, or there is none (values are checked when it is built)."""
@@ -186,3 +210,34 @@ def backend_options(args: argparse.Namespace) -> dict[str, Any]:
             raise RunError(f"{f.option.flag} is an option of the {owners} backend, {chosen}")
         out[f.option.name] = value
     return out
+
+
+# -- engines -----------------------------------------------------------------------------
+
+
+def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
+    """`--workers N` and `--scheduler tcp://HOST:PORT`: where many runs are walked."""
+    g = parser.add_argument_group("engine (many runs at once; bt_probe.run.engine)")
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="worker processes on this machine (a Dask LocalCluster; 1: this process)",
+    )
+    g.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="an existing Dask cluster (tcp://HOST:PORT, from `dask scheduler`) instead",
+    )
+
+
+def engine_spec(args: argparse.Namespace) -> Any:
+    """The EngineSpec the engine flags ask for; one line when they make no sense."""
+    from bt_probe.run.engine import EngineSpec
+
+    if args.workers < 1:
+        raise RunError(f"--workers must be at least 1, got {args.workers}")
+    if args.scheduler is not None and args.workers != 1:
+        raise RunError("give --workers or --scheduler, not both (the cluster has its workers)")
+    return EngineSpec(args.workers, args.scheduler)

@@ -33,6 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tree", default="probe_walk", help="walk tree")
     common.add_out(p, "experiment", None)
     common.add_backend_arguments(p)
+    common.add_engine_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -50,6 +51,7 @@ def main(args: argparse.Namespace) -> int:
         seed=args.seed,
         runs=args.runs,
         backend_options=tuple(sorted(common.backend_options(args).items())),
+        engine=common.engine_spec(args),
     )
     with atomic.directory(args.out) as tmp:
         run_experiment(

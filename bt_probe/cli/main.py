@@ -51,6 +51,10 @@ COMMANDS = {
         "nodes",
     ),
     "experiment": Command("bt_probe.cli.experiment", "the paper's experiments A, B, C (Sec. VII)"),
+    "campaign": Command(
+        "bt_probe.cli.campaign", "walk a tree over many terrains on Dask workers, with a summary"
+    ),
+    "terrain": Command("bt_probe.cli.terrain", "write random terrains as testbed files"),
     "classifier": Command(
         "bt_probe.cli.classifier",
         "collapse classifier: make a probe dataset, train the SVM, evaluate it",

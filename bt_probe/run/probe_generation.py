@@ -48,6 +48,7 @@ from bt_probe.robot import backend_table
 from bt_probe.robot.backend import Capability, ground_truth
 from bt_probe.robot.facade import Robot
 from bt_probe.run import runner
+from bt_probe.run.engine import Engine, EngineSpec, TaskError
 from bt_probe.run.tick import Ticker
 
 LEG = "FR"
@@ -365,8 +366,9 @@ def _prober(backend: str) -> Prober:
     return _PROBERS[backend]
 
 
-def _chunk(backend: str, plan: list[ProbeParams]) -> list[ProbeRow]:
-    """One worker task: these probes on this process's prober for `backend`."""
+def _chunk(task: tuple[str, list[ProbeParams]]) -> list[ProbeRow]:
+    """One worker task: these probes on this process's prober for the backend."""
+    backend, plan = task
     prober = _prober(backend)
     return [prober.probe(p) for p in plan]
 
@@ -377,37 +379,35 @@ def generate(
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
     fast: bool = True,
+    scheduler: str | None = None,
 ) -> list[ProbeRow]:
-    """Run every probe of `plan` on `backend`; rows in plan order, the same for any `workers`.
+    """Run every probe of `plan` on `backend`; rows in plan order, the same for any engine.
 
     Every probe starts from the same posed state (`Prober`), so a row does not depend on
     which probes ran before it in a worker: the plan is cut into chunks of `CHUNK` probes,
-    `workers` processes take them as they come, and the rows are put back in plan order.
-    `progress(k)` is called with the number of probes done so far.
-    `fast=False` runs each probe as a whole probe on a fresh world (`probe_full`, about seven
-    times slower on PyBullet), in this process: the reference the fast path is checked
-    against.
+    the engine's workers (`workers` local processes, or the Dask cluster at `scheduler`;
+    `bt_probe.run.engine`) take them as they come, and the rows are put back in plan order.
+    `progress(k)` is called with the number of probes done so far. `fast=False` runs each
+    probe as a whole probe on a fresh world (`probe_full`, about seven times slower on
+    PyBullet), in this process: the reference the fast path is checked against.
     """
     if not fast:
         materials = load_materials()
         return list(_each(lambda p: probe_full(p, backend, materials), plan, progress))
     backend_table.require(backend, *NEEDS, purpose="probe datasets")
-    if workers <= 1 or len(plan) <= CHUNK:
+    engine = EngineSpec(workers, scheduler)
+    if not engine.distributed or len(plan) <= CHUNK:
         with Prober(backend) as prober:
             return list(_each(prober.probe, plan, progress))
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     chunks = [plan[k : k + CHUNK] for k in range(0, len(plan), CHUNK)]
     parts: list[list[ProbeRow] | None] = [None] * len(chunks)
     done = 0
-    # spawn, not fork: the parent may hold threads (a progress bar's) and a PyBullet module
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(min(workers, len(chunks)), mp_context=ctx) as pool:
-        futures = {pool.submit(_chunk, backend, c): k for k, c in enumerate(chunks)}
-        for f in as_completed(futures):
-            parts[futures[f]] = f.result()
-            done += len(chunks[futures[f]])
+    with Engine(engine) as eng:
+        for k, rows in eng.map(_chunk, [(backend, c) for c in chunks]):
+            if isinstance(rows, TaskError):
+                raise RunError(f"probes {k * CHUNK}-{k * CHUNK + len(chunks[k]) - 1}: {rows}")
+            parts[k] = rows
+            done += len(chunks[k])
             if progress is not None:
                 progress(done)
     return [r for part in parts if part is not None for r in part]

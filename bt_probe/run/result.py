@@ -45,6 +45,12 @@ class RunResult:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunResult:
+        """The result a `to_dict` (or a result.json) holds."""
+        fields = {**data, "alerts": [Alert(**a) for a in data.get("alerts", [])]}
+        return cls(**fields)
+
 
 def write_run(out: Path, files: dict[str, Any]) -> Path:
     """Write `files` (name -> JSON-able data) into `out` at once: into a sibling temporary

@@ -18,6 +18,7 @@ from bt_probe.model.kinematics import IK_SOLVE_TOLERANCE, leg_kinematics
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
+from bt_probe.model.urdf import FOOT_RADIUS
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,7 @@ def start_pose(
             f"{testbed.source}: start: the robot's {desc.legs[i].name} foot would stand off the "
             f"platform at x={feet_xy[i, 0]:.3f} y={feet_xy[i, 1]:.3f}; move start"
         )
+    _refuse_collapsible_under(desc, testbed, feet_xy)
     feet = np.column_stack([feet_xy, np.zeros(len(desc.legs))])
     targets = body.to_body(feet)
     # Exactly Robot.start's cold solve (no levelling yet at the start): same guess, same tolerance.
@@ -134,6 +136,22 @@ def start_pose(
         for i, leg in enumerate(desc.legs)
     ]
     return StartPose(body, feet, q)
+
+
+def _refuse_collapsible_under(
+    desc: RobotDescription, testbed: Testbed, feet_xy: np.ndarray
+) -> None:
+    """A walk starts on sound ground: a collapsible region that a start foot's disc touches
+    is refused with one line naming the region and the foot."""
+    for i, foot in enumerate(feet_xy):
+        for r in testbed.regions_near(foot, FOOT_RADIUS):
+            region = testbed.regions[r]
+            if region.collapsible:
+                raise RunError(
+                    f"{testbed.source}: region[{r}] ({region.name!r}, {region.material.name}) "
+                    f"lies under the start foot {desc.legs[i].name} at x={foot[0]:.3f} "
+                    f"y={foot[1]:.3f}: a walk starts on sound ground; move the region or start"
+                )
 
 
 def start_joint_angles(

@@ -46,7 +46,7 @@ def experiment_a(
         )
         for i, (dx, dy) in enumerate(offsets)
     ]
-    results = run_all(specs, out, progress)
+    results = run_all(specs, out, progress, s.engine)
     if progress:
         progress(f"[force estimate] {specs[0][0]}: estimated against contact loads")
     force = force_estimate_check(specs[0][1])

@@ -98,7 +98,7 @@ def experiment_b(s: Settings, out: Path, progress: Progress | None = None) -> di
             )
     for doc in docs:
         atomic.write_text(out / "testbeds" / f"{doc['name']}.toml", to_toml(doc))
-    results = run_all(specs, out, progress)
+    results = run_all(specs, out, progress, s.engine)
     per_region: dict[str, dict[str, Any]] = {}
     rows = []
     probe_legs = set(load_robot(s.robot).gait.probe_legs)

@@ -68,7 +68,7 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
                     s.spec(tb, j, gait=gait, stance=stance, start_offset=off),
                 )
             )
-    results = run_all(specs, out, progress)
+    results = run_all(specs, out, progress, s.engine)
     desc = load_robot(s.robot)
     lead = leaders(desc)
     table = c_table(

@@ -1,0 +1,237 @@
+"""Random terrains and campaigns: the generator's promises, restarts, and a real Dask cluster.
+
+The cluster tests start Dask as a user would: a LocalCluster through `--workers`, and a
+`dask scheduler` with two `dask worker` processes beside it for `--scheduler`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bt_probe.model.robot_description import load_robot
+from bt_probe.model.urdf import FOOT_RADIUS
+from bt_probe.run.terrains import TerrainParameters, random_terrain, terrain_set
+from bt_probe.walk.gait import initial_stance
+
+DATA = Path(__file__).parent / "data"
+BIN = Path(sys.executable).parent
+
+
+def bt_probe(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "bt_probe", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
+
+
+# -- random terrains -------------------------------------------------------------------------
+
+
+def test_random_terrains_keep_their_promises() -> None:
+    robot, p = load_robot("hexapod"), TerrainParameters()
+    counts = []
+    for terrain in terrain_set("random:60:11"):
+        tb = terrain.testbed
+        counts.append(len(tb.regions))
+        feet = initial_stance(
+            robot, np.array([tb.start_x, tb.start_y]), tb.start_yaw, "forward", "asymmetric"
+        )
+        assert p.start_x[0] <= tb.start_x <= p.start_x[1] and abs(tb.start_yaw) <= p.start_yaw
+        for r in tb.regions:
+            assert r.collapsible and p.min_size - 1e-4 <= min(r.size_x, r.size_y)
+            assert max(r.size_x, r.size_y) <= p.width + 1e-4
+            x0, y0, x1, y1 = r.bounds
+            assert x0 > feet[:, 0].max()  # ahead of the start stance
+            for f in feet:  # never under a start foot's disc
+                dx, dy = max(x0 - f[0], 0, f[0] - x1), max(y0 - f[1], 0, f[1] - y1)
+                assert np.hypot(dx, dy) >= FOOT_RADIUS
+        boxes = [r.bounds for r in tb.regions]
+        for i, a in enumerate(boxes):  # never overlapping
+            for b in boxes[i + 1 :]:
+                assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])
+    assert set(counts) == set(range(p.max_patches + 1))  # 0 to k patches, each seen
+
+
+def test_a_terrain_depends_only_on_its_set_and_number() -> None:
+    short = [t.doc for t in terrain_set("random:3:5")]
+    long = [t.doc for t in terrain_set("random:6:5")]
+    assert short == long[:3]
+    assert random_terrain(4, 5).doc == long[4]
+    assert random_terrain(4, 6).doc != long[4]
+
+
+def test_terrain_command_writes_files_that_load(tmp_path: Path) -> None:
+    proc = bt_probe("terrain", "random", "--n", "4", "--seed", "2", "--out", "t", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    files = sorted((tmp_path / "t").glob("*.toml"))
+    assert [f.stem for f in files] == [f"random-2-{i:05d}" for i in range(4)]
+    loaded = [t.doc for t in terrain_set(str(tmp_path / "t"))]
+    assert len(loaded) == 4
+    again = bt_probe("terrain", "random", "--n", "4", "--seed", "2", "--out", "t", cwd=tmp_path)
+    assert again.returncode == 2 and "--force" in again.stderr
+
+
+def test_a_collapsible_region_under_a_start_foot_is_refused(tmp_path: Path) -> None:
+    path = DATA / "unwalkable" / "region_under_start_foot.toml"
+    proc = bt_probe("run", "--testbed", str(path), "--out", "r", cwd=tmp_path)
+    assert proc.returncode == 2
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith(f"bt-probe: error: {path}: region[0] ('foam-under-fr', styrofoam)")
+    assert "the start foot FR" in line and "Traceback" not in proc.stderr
+    assert not (tmp_path / "r").exists()
+
+
+# -- campaigns -------------------------------------------------------------------------------
+
+CAMPAIGN = ("campaign", "--terrains", "random:4:3", "--max-time", "40", "--no-progress")
+
+
+def _results(out: Path) -> dict[str, dict]:
+    """Every run's result (less its wall time) and record, by run."""
+    got = {}
+    for d in sorted((out / "runs").iterdir()):
+        result = json.loads((d / "result.json").read_text())
+        result.pop("wall_time_s")
+        got[d.name] = {"result": result, "record": json.loads((d / "record.json").read_text())}
+    return got
+
+
+@pytest.fixture(scope="module")
+def local_campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("local") / "c"
+    proc = bt_probe(*CAMPAIGN, "--workers", "2", "--out", str(out), cwd=out.parent)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_a_local_cluster_campaign_writes_every_run_and_a_summary(local_campaign: Path) -> None:
+    summary = json.loads((local_campaign / "summary.json").read_text())
+    assert summary["runs"] == summary["finished"] == summary["walked_now"] == 4
+    assert summary["engine"] == "dask LocalCluster of 2 worker processes"
+    assert summary["workers"] == 2 and summary["walks_per_minute"] > 0
+    outcomes = summary["by_backend"]["kinematic"]["outcomes"]
+    assert sum(outcomes.values()) == 4
+    for d in (local_campaign / "runs").iterdir():
+        assert {p.name for p in d.iterdir()} == {
+            "result.json", "record.json", "ticks.json", "testbed.toml"
+        }  # fmt: skip
+    assert (local_campaign / "outcomes.png").stat().st_size > 1000
+    md = (local_campaign / "summary.md").read_text()
+    assert "| kinematic | 4 |" in md
+
+
+def test_a_campaign_started_again_skips_its_finished_runs(local_campaign: Path) -> None:
+    before = _results(local_campaign)
+    proc = bt_probe(*CAMPAIGN, "--workers", "2", "--out", str(local_campaign), cwd=local_campaign)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((local_campaign / "summary.json").read_text())
+    assert (summary["walked_now"], summary["skipped_as_finished"]) == (0, 4)
+    assert _results(local_campaign) == before
+    other = bt_probe(
+        "campaign", "--terrains", "random:5:3", "--out", str(local_campaign), cwd=local_campaign
+    )
+    assert other.returncode == 2 and "holds another campaign" in other.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_a_scheduler_and_two_workers_give_the_same_runs(
+    local_campaign: Path, tmp_path: Path
+) -> None:
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [
+        subprocess.Popen(
+            [
+                str(BIN / "dask"),
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--no-dashboard",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        time.sleep(2)
+        for _ in range(2):
+            procs.append(
+                subprocess.Popen(
+                    [
+                        str(BIN / "dask"),
+                        "worker",
+                        address,
+                        "--nworkers",
+                        "1",
+                        "--nthreads",
+                        "1",
+                        "--no-dashboard",
+                    ],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+        _wait_for_workers(address, 2)
+        out = tmp_path / "c"
+        proc = bt_probe(*CAMPAIGN, "--scheduler", address, "--out", str(out), cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["engine"] == f"dask scheduler {address}" and summary["workers"] == 2
+        assert _results(out) == _results(local_campaign)
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(20)
+
+
+def _wait_for_workers(address: str, n: int, timeout: float = 60.0) -> None:
+    from distributed import Client
+
+    with Client(address, timeout="20s") as client:
+        client.wait_for_workers(n, timeout=timeout)
+
+
+def test_a_campaign_killed_halfway_finishes_without_walking_again(tmp_path: Path) -> None:
+    out = tmp_path / "c"
+    args = [sys.executable, "-m", "bt_probe", "campaign", "--terrains", "random:6:8",
+            "--max-time", "40", "--no-progress", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    runs = out / "runs"
+    deadline = time.monotonic() + 300
+    while not (runs.is_dir() and len(list(runs.glob("*/result.json"))) >= 2):
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+        assert time.monotonic() < deadline, "no run finished"
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(60)
+    finished = {p.parent.name for p in runs.glob("*/result.json")}
+    assert 2 <= len(finished) < 6
+    assert all(not p.name.startswith(".") for p in runs.iterdir())  # nothing half-written
+    again = bt_probe("campaign", "--terrains", "random:6:8", "--max-time", "40",
+                     "--no-progress", "--out", str(out), cwd=tmp_path)  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["skipped_as_finished"] == len(finished)
+    assert summary["walked_now"] == 6 - len(finished) and summary["finished"] == 6
+    assert os.path.isfile(out / "summary.md")
