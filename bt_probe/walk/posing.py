@@ -113,28 +113,59 @@ class _Edges:
         return float(self.distances(c).min()) if len(self.offsets) else -np.inf
 
 
-def _violations(c: np.ndarray, lim: PosingLimits, edges: _Edges) -> np.ndarray:
+class _Loads:
+    """Predicted loads at CoM positions for one `PosingLimits`, each position's computed once
+    (a posing path asks for the same points again and again: its gradient, its constraint
+    checks and its segment checks all start from the present point)."""
+
+    def __init__(self, lim: PosingLimits) -> None:
+        self.lim = lim
+        self.both = lim.with_standing()
+        self._support: dict[bytes, np.ndarray] = {}
+        self._all: dict[bytes, np.ndarray] = {}
+        self._gradients: dict[bytes, np.ndarray] = {}
+
+    def support(self, c: np.ndarray) -> np.ndarray:
+        key = c.tobytes()
+        if key not in self._support:
+            self._support[key] = predicted_forces(c, self.lim.feet_xy, self.lim.weight)
+        return self._support[key]
+
+    def with_standing(self, c: np.ndarray) -> np.ndarray:
+        assert self.both is not None
+        key = c.tobytes()
+        if key not in self._all:
+            self._all[key] = predicted_forces(c, self.both[0], self.lim.weight)
+        return self._all[key]
+
+    def gradients(self, c: np.ndarray) -> np.ndarray:
+        key = c.tobytes()
+        if key not in self._gradients:
+            self._gradients[key] = force_gradients(c, self.lim.feet_xy, self.lim.weight)
+        return self._gradients[key]
+
+
+def _violations(
+    c: np.ndarray, lim: PosingLimits, edges: _Edges, loads: _Loads | None = None
+) -> np.ndarray:
     """How far each constraint is violated at c (<= 0 means satisfied), in N or m."""
+    loads = loads or _Loads(lim)
     margin_v = lim.min_margin - edges.margin(c)
-    loads = predicted_forces(c, lim.feet_xy, lim.weight)
     with np.errstate(invalid="ignore"):
-        force_v = np.where(np.isfinite(lim.limits), loads - lim.effective_limits, -1.0)
+        force_v = np.where(np.isfinite(lim.limits), loads.support(c) - lim.effective_limits, -1.0)
     disc_v = np.linalg.norm(lim.centres - c, axis=1) - lim.radii if len(lim.radii) else []
     parts = [[margin_v], force_v, disc_v]
-    both = lim.with_standing()
-    if both is not None:
-        feet, limits = both
-        loads_all = predicted_forces(c, feet, lim.weight)
+    if loads.both is not None:
+        limits = loads.both[1]
         with np.errstate(invalid="ignore"):
-            parts.append(np.where(np.isfinite(limits), loads_all - limits, -1.0))
+            parts.append(np.where(np.isfinite(limits), loads.with_standing(c) - limits, -1.0))
     return np.concatenate(parts)
 
 
-def _loaded_sets(c: np.ndarray, lim: PosingLimits) -> tuple[bytes, bytes]:
+def _loaded_sets(c: np.ndarray, loads: _Loads) -> tuple[bytes, bytes]:
     """Which feet carry load at c, with and without the still-standing feet."""
-    a = predicted_forces(c, lim.feet_xy, lim.weight) > 0.0
-    both = lim.with_standing()
-    b = predicted_forces(c, both[0], lim.weight) > 0.0 if both is not None else a
+    a = loads.support(c) > 0.0
+    b = loads.with_standing(c) > 0.0 if loads.both is not None else a
     return a.tobytes(), b.tobytes()
 
 
@@ -145,6 +176,7 @@ def _segment_safe(
     vb: np.ndarray,
     lim: PosingLimits,
     edges: _Edges,
+    loads: _Loads,
     depth: int = 0,
 ) -> bool:
     """Whether the whole straight segment a-b keeps every constraint satisfied or no worse.
@@ -153,15 +185,15 @@ def _segment_safe(
     while the same feet stay loaded; where a foot unloads part-way the load of another can
     peak inside the segment, so such a segment is split until each piece keeps its set.
     """
-    if _loaded_sets(a, lim) == _loaded_sets(b, lim) or depth >= 12:
+    if _loaded_sets(a, loads) == _loaded_sets(b, loads) or depth >= 12:
         return True
     mid = 0.5 * (a + b)
-    vm = _violations(mid, lim, edges)
+    vm = _violations(mid, lim, edges, loads)
     bound = np.maximum(va, vb)
     if not np.all((vm <= 1e-12) | (vm <= bound + 1e-12)):
         return False
-    return _segment_safe(a, mid, va, vm, lim, edges, depth + 1) and _segment_safe(
-        mid, b, vm, vb, lim, edges, depth + 1
+    return _segment_safe(a, mid, va, vm, lim, edges, loads, depth + 1) and _segment_safe(
+        mid, b, vm, vb, lim, edges, loads, depth + 1
     )
 
 
@@ -171,17 +203,23 @@ def is_safe(c: np.ndarray, lim: PosingLimits, tol: float = 1e-9) -> bool:
 
 
 def gradient(
-    c: np.ndarray, goal: np.ndarray, lim: PosingLimits, gains: PosingGains, edges: _Edges
+    c: np.ndarray,
+    goal: np.ndarray,
+    lim: PosingLimits,
+    gains: PosingGains,
+    edges: _Edges,
+    memo: _Loads | None = None,
 ) -> np.ndarray:
     """Phi at c: the sum of the four potentials' negative gradients."""
+    memo = memo or _Loads(lim)
     phi = goal - c
     if len(edges.offsets):
         push = np.maximum(0.0, gains.polygon_range + lim.min_margin - edges.distances(c))
         phi = phi + gains.polygon * (push[:, None] * edges.normals).sum(axis=0)
     limited = np.isfinite(lim.limits)
     if limited.any():
-        loads = predicted_forces(c, lim.feet_xy, lim.weight)
-        grads = force_gradients(c, lim.feet_xy, lim.weight)
+        loads = memo.support(c)
+        grads = memo.gradients(c)
         eff = lim.effective_limits
         for i in np.flatnonzero(limited):
             g = grads[i]
@@ -215,10 +253,11 @@ def pose_path(
     """
     gains = gains or PosingGains()
     edges = _Edges.of(lim.feet_xy)
+    memo = _Loads(lim)
     c = np.asarray(start, dtype=float).copy()
     goal = np.asarray(goal, dtype=float)
     points = [c.copy()]
-    viol = _violations(c, lim, edges)
+    viol = _violations(c, lim, edges, memo)
     k = step
     previous = np.zeros(2)
     best, since_best = float(np.linalg.norm(goal - c)), 0
@@ -232,7 +271,7 @@ def pose_path(
             since_best += 1
             if since_best > _PATIENCE:
                 return PosingPath(np.array(points), False, "stalled")
-        phi = gradient(c, goal, lim, gains, edges)
+        phi = gradient(c, goal, lim, gains, edges, memo)
         norm = float(np.linalg.norm(phi))
         s = phi * (k / norm) if norm > k else phi
         if s @ previous < 0.0:
@@ -244,9 +283,9 @@ def pose_path(
             if np.linalg.norm(s) < _MIN_STEP:
                 break
             cand = c + s
-            cand_viol = _violations(cand, lim, edges)
+            cand_viol = _violations(cand, lim, edges, memo)
             ok = np.all((cand_viol <= 1e-12) | (cand_viol <= viol + 1e-12))
-            if ok and _segment_safe(c, cand, viol, cand_viol, lim, edges):
+            if ok and _segment_safe(c, cand, viol, cand_viol, lim, edges, memo):
                 accepted = True
                 break
             s = s * 0.5
