@@ -234,4 +234,7 @@ def test_a_campaign_killed_halfway_finishes_without_walking_again(tmp_path: Path
     summary = json.loads((out / "summary.json").read_text())
     assert summary["skipped_as_finished"] == len(finished)
     assert summary["walked_now"] == 6 - len(finished) and summary["finished"] == 6
+    walked = [s["walked"] for s in json.loads((out / "sessions.json").read_text())]
+    assert walked == [len(finished), 6 - len(finished)]  # the stopped session counted too
+    assert summary["all_sessions"]["walked"] == 6
     assert os.path.isfile(out / "summary.md")

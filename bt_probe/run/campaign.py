@@ -28,6 +28,8 @@ from bt_probe.run.result import write_run
 from bt_probe.run.terrains import Terrain, TerrainParameters, terrain_set
 
 RUNS = "runs"
+#: Every invocation of a campaign in its directory: engine, workers, runs walked, wall time.
+SESSIONS = "sessions.json"
 
 
 @dataclass(frozen=True)
@@ -183,38 +185,67 @@ def run_campaign(
     docs = {t["id"]: t["testbed_doc"] for t in todo}
     t0 = time.perf_counter()
     failures: dict[str, str] = _read_failures(out)
-    with Engine(engine) as eng:
-        workers = eng.workers
-        if on_progress:
-            on_progress(progress)
-        for i, answer in eng.map(walk_task, todo):
-            task = todo[i]
-            if isinstance(answer, TaskError) or "error" in answer:
-                failures[task["id"]] = (
-                    str(answer) if isinstance(answer, TaskError) else answer["error"]
-                )
-                progress.failures += 1
-            else:
-                files: dict[str, Any] = {
-                    "result.json": answer["result"],
-                    "record.json": answer["record"],
-                    "ticks.json": answer["ticks"],
-                }
-                doc = docs[task["id"]]
-                if doc:
-                    files["testbed.toml"] = testbed_toml(doc, "bt-probe campaign")
-                write_run(runs / task["id"], files)
-                failures.pop(task["id"], None)
-                outcome = answer["result"]["outcome"]
-                progress.outcomes[outcome] += 1
-                if outcome != "crossed":
-                    progress.failures += 1
-            progress.done += 1
+    workers = 0
+    try:
+        with Engine(engine) as eng:
+            workers = eng.workers
             if on_progress:
                 on_progress(progress)
-    wall = time.perf_counter() - t0
-    atomic.write_json(out / "failures.json", failures)
-    return summarise(spec, out, tasks, engine, workers, wall, len(todo), len(finished), failures)
+            for i, answer in eng.map(walk_task, todo):
+                _keep(runs, todo[i], docs[todo[i]["id"]], answer, failures, progress)
+                if on_progress:
+                    on_progress(progress)
+    finally:  # a stopped campaign still says what it walked, and what could not be
+        atomic.write_json(out / "failures.json", failures)
+        sessions = _read_list(out / SESSIONS)
+        sessions.append(
+            {
+                "engine": engine.describe(),
+                "workers": workers,
+                "walked": progress.done,
+                "skipped_as_finished": len(finished),
+                "wall_time_s": round(time.perf_counter() - t0, 2),
+            }
+        )
+        atomic.write_json(out / SESSIONS, sessions)
+    return summarise(spec, out, tasks, sessions, failures)
+
+
+def _keep(
+    runs: Path,
+    task: dict[str, Any],
+    doc: dict[str, Any] | None,
+    answer: Any,
+    failures: dict[str, str],
+    progress: CampaignProgress,
+) -> None:
+    """A worker's answer for `task`: its run directory written whole, or its error noted."""
+    if isinstance(answer, TaskError) or "error" in answer:
+        failures[task["id"]] = str(answer) if isinstance(answer, TaskError) else answer["error"]
+        progress.failures += 1
+    else:
+        files: dict[str, Any] = {
+            "result.json": answer["result"],
+            "record.json": answer["record"],
+            "ticks.json": answer["ticks"],
+        }
+        if doc:
+            files["testbed.toml"] = testbed_toml(doc, "bt-probe campaign")
+        write_run(runs / task["id"], files)
+        failures.pop(task["id"], None)
+        outcome = answer["result"]["outcome"]
+        progress.outcomes[outcome] += 1
+        if outcome != "crossed":
+            progress.failures += 1
+    progress.done += 1
+
+
+def _read_list(path: Path) -> list[dict[str, Any]]:
+    if path.is_file():
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if isinstance(data, list):
+            return [d for d in data if isinstance(d, dict)]
+    return []
 
 
 def _read_failures(out: Path) -> dict[str, str]:
@@ -230,14 +261,18 @@ def summarise(
     spec: CampaignSpec,
     out: Path,
     tasks: list[dict[str, Any]],
-    engine: EngineSpec,
-    workers: int,
-    wall_s: float,
-    walked: int,
-    skipped: int,
+    sessions: list[dict[str, Any]],
     failures: dict[str, str],
 ) -> dict[str, Any]:
-    """summary.json, summary.md and the plots, over every finished run of the campaign."""
+    """summary.json, summary.md and the plots, over every finished run of the campaign.
+
+    The wall time and throughput are the last session's (the invocation that just ended);
+    `sessions` lists every one, so a campaign resumed after a stop still shows its whole
+    cost."""
+    last = sessions[-1]
+    walked, wall_s = last["walked"], last["wall_time_s"]
+    walked_total = sum(x["walked"] for x in sessions)
+    wall_total = sum(x["wall_time_s"] for x in sessions)
     rows = []
     for t in tasks:
         d = out / RUNS / t["id"]
@@ -252,15 +287,21 @@ def summarise(
         by_backend[backend] = _aggregate(mine)
     summary = {
         "campaign": spec.describe(),
-        "engine": engine.describe(),
-        "workers": workers,
+        "engine": last["engine"],
+        "workers": last["workers"],
         "runs": len(tasks),
         "finished": len(rows),
         "walked_now": walked,
-        "skipped_as_finished": skipped,
+        "skipped_as_finished": last["skipped_as_finished"],
         "errors": failures,
-        "wall_time_s": round(wall_s, 2),
-        "walks_per_minute": round(60.0 * walked / wall_s, 2) if walked and wall_s > 0 else None,
+        "wall_time_s": wall_s,
+        "walks_per_minute": _per_minute(walked, wall_s),
+        "sessions": sessions,
+        "all_sessions": {
+            "walked": walked_total,
+            "wall_time_s": round(wall_total, 2),
+            "walks_per_minute": _per_minute(walked_total, wall_total),
+        },
         "by_backend": by_backend,
         "falls": [
             {k: r[k] for k in ("id", "backend", "reason")} for r in rows if r["outcome"] == "fell"
@@ -271,6 +312,10 @@ def summarise(
     atomic.write_text(out / "summary.md", "\n".join(_markdown(summary)) + "\n")
     _plots(out, spec.backends, rows)
     return summary
+
+
+def _per_minute(walks: int, wall_s: float) -> float | None:
+    return round(60.0 * walks / wall_s, 2) if walks and wall_s > 0 else None
 
 
 def _row(task: dict[str, Any], result: dict[str, Any], record: dict[str, Any]) -> dict[str, Any]:
@@ -320,7 +365,8 @@ def _markdown(s: dict[str, Any]) -> list[str]:
         f"{s['engine']}, {s['skipped_as_finished']} found finished); wall time "
         f"{s['wall_time_s']:.1f} s"
         + (f", {s['walks_per_minute']:.1f} walks per minute" if s["walks_per_minute"] else "")
-        + ".",
+        + "."
+        + _sessions_line(s),
         "",
         "| backend | runs | crossed | stopped | fell | timeout | fault | collapses detected / "
         "met | alerts | mean margin | min margin |",
@@ -341,6 +387,17 @@ def _markdown(s: dict[str, Any]) -> list[str]:
         md += [f"- {k}: {v}" for k, v in sorted(s["errors"].items())]
     md += ["", "Plots: outcomes.png, margins.png. Every run: runs/<terrain>--<backend>/."]
     return md
+
+
+def _sessions_line(s: dict[str, Any]) -> str:
+    if len(s["sessions"]) < 2:
+        return ""
+    a = s["all_sessions"]
+    rate = f", {a['walks_per_minute']:.1f} walks per minute" if a["walks_per_minute"] else ""
+    return (
+        f" Over all {len(s['sessions'])} sessions: {a['walked']} walks in "
+        f"{a['wall_time_s']:.1f} s{rate}."
+    )
 
 
 def _cm(v: float | None) -> str:
