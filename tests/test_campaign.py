@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from bt_probe.model.robot_description import load_robot
+from bt_probe.model.testbed import load_testbed
 from bt_probe.model.urdf import FOOT_RADIUS
 from bt_probe.run.terrains import TerrainParameters, random_terrain, terrain_set
 from bt_probe.walk.gait import initial_stance
@@ -128,6 +129,9 @@ def test_a_local_cluster_campaign_writes_every_run_and_a_summary(local_campaign:
         assert {p.name for p in d.iterdir()} == {
             "result.json", "record.json", "ticks.json", "testbed.toml"
         }  # fmt: skip
+        # the terrain beside its run is a testbed file the run can be walked on again
+        walked_on = json.loads((d / "result.json").read_text())["testbed"]
+        assert load_testbed(d / "testbed.toml").name == walked_on
     assert (local_campaign / "outcomes.png").stat().st_size > 1000
     md = (local_campaign / "summary.md").read_text()
     assert "| kinematic | 4 |" in md

@@ -24,6 +24,7 @@ from bt_probe.files import atomic
 from bt_probe.files.toml_check import Table
 from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
+from bt_probe.run.falls import explain_fall
 from bt_probe.run.result import write_run
 from bt_probe.run.terrains import Terrain, TerrainParameters, terrain_set
 
@@ -280,7 +281,10 @@ def summarise(
             continue
         result = json.loads((d / "result.json").read_text(encoding="utf-8"))
         record = json.loads((d / "record.json").read_text(encoding="utf-8"))
-        rows.append(_row(t, result, record))
+        row = _row(t, result, record)
+        if row["outcome"] == "fell":
+            row["fall"] = _explain(t, result, record)
+        rows.append(row)
     by_backend: dict[str, Any] = {}
     for backend in spec.backends:
         mine = [r for r in rows if r["backend"] == backend]
@@ -304,7 +308,9 @@ def summarise(
         },
         "by_backend": by_backend,
         "falls": [
-            {k: r[k] for k in ("id", "backend", "reason")} for r in rows if r["outcome"] == "fell"
+            {**{k: r[k] for k in ("id", "backend", "reason")}, **r["fall"]}
+            for r in rows
+            if r["outcome"] == "fell"
         ],
         "per_run": rows,
     }
@@ -312,6 +318,15 @@ def summarise(
     atomic.write_text(out / "summary.md", "\n".join(_markdown(summary)) + "\n")
     _plots(out, spec.backends, rows)
     return summary
+
+
+def _explain(
+    task: dict[str, Any], result: dict[str, Any], record: dict[str, Any]
+) -> dict[str, Any]:
+    """A fall's explanation (`bt_probe.run.falls`) against the terrain it was walked on."""
+    from bt_probe.model.materials import load_materials
+
+    return explain_fall(result, record, _testbed_of(task, load_materials)).to_json()
 
 
 def _per_minute(walks: int, wall_s: float) -> float | None:
@@ -381,7 +396,12 @@ def _markdown(s: dict[str, Any]) -> list[str]:
             f"{_cm(a['mean_stability_margin_m'])} | {_cm(a['min_stability_margin_m'])} |"
         )
     md += ["", f"## Falls ({len(s['falls'])})", ""]
-    md += [f"- {f['id']}: {f['reason']}" for f in s["falls"]] or ["None."]
+    kinds = Counter(f["kind"] for f in s["falls"])
+    if kinds:
+        md += ["| kind | falls |", "|---|---|"]
+        md += [f"| {k} | {n} |" for k, n in kinds.most_common()]
+        md += ["", "Kinds: see `bt_probe.run.falls`.", ""]
+    md += [f"- {f['id']} ({f['reason']}): {f['text']}" for f in s["falls"]] or ["None."]
     if s["errors"]:
         md += ["", f"## Runs that could not be walked ({len(s['errors'])})", ""]
         md += [f"- {k}: {v}" for k, v in sorted(s["errors"].items())]

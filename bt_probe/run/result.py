@@ -53,10 +53,12 @@ class RunResult:
 
 
 def write_run(out: Path, files: dict[str, Any]) -> Path:
-    """Write `files` (name -> JSON-able data) into `out` at once: into a sibling temporary
-    directory first, then swapped in, so a crash never leaves a half-written run."""
+    """Write `files` into `out` at once: into a sibling temporary directory first, then
+    swapped in, so a crash never leaves a half-written run. A `.json` name gets its data as
+    JSON; any other name (a testbed's TOML beside the run) gets its text as it is."""
     atomic.claim_dir(out, "result.json", "run", force=True)  # never a directory of other things
     with atomic.directory(out) as tmp:
         for name, data in files.items():
-            (tmp / name).write_text(atomic.json_text(data), encoding="utf-8")
+            text = atomic.json_text(data) if name.endswith(".json") else str(data)
+            (tmp / name).write_text(text, encoding="utf-8")
     return out / "result.json"

@@ -24,7 +24,14 @@ from bt_probe.bt.loader import load_tree
 from bt_probe.model.robot_description import RobotDescription, load_robot
 from bt_probe.model.testbed import Testbed, load_testbed
 from bt_probe.robot import backend_table
-from bt_probe.robot.backend import Backend, BackendFault, Capability, ground_truth, has
+from bt_probe.robot.backend import (
+    Backend,
+    BackendFault,
+    Capability,
+    Truth,
+    ground_truth,
+    has,
+)
 from bt_probe.robot.facade import Robot
 from bt_probe.run.result import Alert, RunResult
 from bt_probe.run.tick import tick
@@ -296,6 +303,7 @@ def run(
         "final_stability_margin_m": _r(margins[-1]) if margins else None,
         "detectors": _detectors(nodes),
         "backend_fault": backend_fault,
+        "end": _end_stance(walk, truth),
     }
     record["ticks"] = {
         "period_s": getattr(walk.backend, "period", walk.desc.control_period),
@@ -303,6 +311,27 @@ def run(
         "statuses": tick_statuses,
     }
     return result, record
+
+
+def _end_stance(walk: Walk, truth: Truth | None) -> list[dict[str, Any]]:
+    """Each foot when the walk ended: where it was commanded (world, m), whether it stood,
+    the ledger's foothold under it, and its load (N) as sensed and, in simulation, as true:
+    what a fall is explained from."""
+    robot, ledger = walk.robot, walk.ledger
+    true = None if truth is None or truth.foot_loads is None else truth.foot_loads.tolist()
+    return [
+        {
+            "leg": name,
+            "x": _r(float(robot.feet[i, 0])),
+            "y": _r(float(robot.feet[i, 1])),
+            "z": _r(float(robot.feet[i, 2])),
+            "stance": bool(robot.stance[i]),
+            "foothold": ledger.on.get(name),
+            "load_n": round(float(robot.loads[i]), 3),
+            "true_load_n": None if true is None else round(float(true[i]), 3),
+        }
+        for i, name in enumerate(robot.names)
+    ]
 
 
 _LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}

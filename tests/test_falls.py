@@ -1,0 +1,111 @@
+"""Falls explained from their records (bt_probe.run.falls): real walks for the kinds a walk
+produces here, hand-made records for the rest."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bt_probe.files.toml_check import Table
+from bt_probe.model.materials import load_materials
+from bt_probe.model.testbed import Testbed as Layout
+from bt_probe.model.testbed import load_testbed, parse_testbed
+from bt_probe.run.falls import explain_fall
+from bt_probe.run.runner import RunSpec, run
+
+DATA = Path(__file__).parent / "data" / "falls"
+
+
+def _walk(tree: str, testbed: str | Path) -> tuple[dict[str, Any], dict[str, Any], Layout]:
+    result, record = run(RunSpec(tree=tree, testbed=testbed), progress=False)
+    return result.to_dict(), record, load_testbed(testbed)
+
+
+def test_a_follower_placed_off_the_tested_point_onto_a_collapsed_patch() -> None:
+    # random-7-00013: FR's probe at x=1.43 held 0.8 cm beyond a balsa patch that had given
+    # way earlier; MR, 2 cm behind that point, stood on the patch
+    result, record, testbed = _walk("probe_walk", DATA / "follower_offset.toml")
+    assert result["outcome"] == "fell"
+    fall = explain_fall(result, record, testbed)
+    assert (fall.kind, fall.leg, fall.region) == ("follower_offset", "MR", "patch-0")
+    assert "tested by FR" in fall.text and "2.0 cm from that point" in fall.text
+
+
+def test_a_walk_without_probes_falls_on_an_untested_foothold() -> None:
+    result, record, testbed = _walk("plain_walk", "experiment-a")
+    fall = explain_fall(result, record, testbed)
+    assert (fall.kind, fall.leg, fall.region) == ("untested", "FR", "foam-1")
+    assert "No probe had been made on this patch" in fall.text
+
+
+def _testbed() -> Layout:
+    doc = {
+        "name": "t",
+        "length": 2.0,
+        "width": 1.0,
+        "panel_width": 0.09,
+        "height": 0.3,
+        "goal_x": 1.45,
+        "start": {"x": 0.4, "y": 0.0, "yaw": 0.0},
+        "region": [
+            {"name": "big", "x": 1.2, "y": -0.3, "size_x": 0.4, "size_y": 0.3,
+             "material": "styrofoam"},
+        ],
+    }  # fmt: skip
+    return parse_testbed(Table(doc, Path("t.toml"), ""), load_materials())
+
+
+def _record(**over: Any) -> dict[str, Any]:
+    end = [
+        {"leg": leg, "x": 0.5, "y": y, "z": 0.0, "stance": True, "foothold": 0, "load_n": 15.0}
+        for leg, y in (("FL", 0.3), ("ML", 0.3), ("BL", 0.3), ("MR", -0.3), ("BR", -0.3))
+    ]
+    end.append({"leg": "FR", "x": 1.1, "y": -0.3, "z": 0.0, "stance": True, "foothold": 1,
+                "load_n": 0.0})  # fmt: skip
+    record: dict[str, Any] = {
+        "reason": "body dropped 4.0 cm (t=50.00 s)",
+        "probes": [],
+        "footholds": [
+            {"id": 0, "x": 0.5, "y": 0.3, "state": "start", "limit_n": None, "probed_by": None},
+            {"id": 1, "x": 1.1, "y": -0.3, "state": "tested", "limit_n": 30.0, "probed_by": "FR"},
+        ],
+        "collapses": [],
+        "end": end,
+    }
+    record.update(over)
+    return record
+
+
+def test_a_patch_giving_way_under_its_tested_load_limit_broken() -> None:
+    event = {"time": 40.0, "region": 0, "leg": "FR", "load": 35.0, "probing": False}
+    fall = explain_fall({"sim_time_s": 50.0}, _record(collapses=[event]), _testbed())
+    assert (fall.kind, fall.leg, fall.region) == ("under_weight", "FR", "big")
+    assert "above the tested 30.0 N" in fall.text
+
+
+def test_a_patch_giving_way_as_a_whole_under_another_feet_probe() -> None:
+    probe = {"leg": "MR", "x": 1.35, "y": -0.3, "t_start": 39.0, "t_end": 41.0}
+    event = {"time": 40.0, "region": 0, "leg": "MR", "load": 12.0, "probing": True}
+    fall = explain_fall({}, _record(collapses=[event], probes=[probe]), _testbed())
+    assert (fall.kind, fall.leg) == ("same_patch", "FR")
+    assert "25 cm from the probed point" in fall.text
+
+
+def test_a_foot_off_the_platform_and_a_tip_without_a_hole() -> None:
+    off = _record()
+    off["end"][5].update(x=2.3)
+    assert explain_fall({}, off, _testbed()).kind == "off_platform"
+    fall = explain_fall({}, _record(reason="tipped over at t=12.00 s (CoM outside)"), _testbed())
+    assert (fall.kind, fall.leg) == ("tipped", None)
+    assert "t=12.00 s" in fall.text
+
+
+@pytest.mark.parametrize("stance", [True, False])
+def test_a_swinging_foot_over_a_hole_is_not_the_one_that_fell(stance: bool) -> None:
+    event = {"time": 40.0, "region": 0, "leg": "FR", "load": 12.0, "probing": True}
+    record = _record(collapses=[event])
+    record["end"][5]["stance"] = stance
+    fall = explain_fall({}, record, _testbed())
+    assert fall.kind == ("other" if stance else "tipped")
