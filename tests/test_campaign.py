@@ -22,7 +22,7 @@ from bt_probe.model.robot_description import load_robot
 from bt_probe.model.testbed import load_testbed
 from bt_probe.model.urdf import FOOT_RADIUS
 from bt_probe.run.terrains import TerrainParameters, random_terrain, terrain_set
-from bt_probe.walk.gait import initial_stance
+from bt_probe.walk.gait import initial_stance, start_pose
 
 DATA = Path(__file__).parent / "data"
 BIN = Path(sys.executable).parent
@@ -44,13 +44,15 @@ def bt_probe(*args: str, cwd: Path, timeout: float = 600) -> subprocess.Complete
 def test_random_terrains_keep_their_promises() -> None:
     robot, p = load_robot("hexapod"), TerrainParameters()
     counts = []
-    for terrain in terrain_set("random:60:11"):
+    for terrain in terrain_set("random:200:11"):
         tb = terrain.testbed
         counts.append(len(tb.regions))
         feet = initial_stance(
             robot, np.array([tb.start_x, tb.start_y]), tb.start_yaw, "forward", "asymmetric"
         )
         assert p.start_x[0] <= tb.start_x <= p.start_x[1] and abs(tb.start_yaw) <= p.start_yaw
+        start_pose(robot, tb)  # the walk's own start checks pass: on the platform, sound ground
+        assert feet[:, 0].min() >= FOOT_RADIUS and np.abs(feet[:, 1]).max() <= 0.5 - FOOT_RADIUS
         for r in tb.regions:
             assert r.collapsible and p.min_size - 1e-4 <= min(r.size_x, r.size_y)
             assert max(r.size_x, r.size_y) <= p.width + 1e-4
@@ -242,3 +244,34 @@ def test_a_campaign_killed_halfway_finishes_without_walking_again(tmp_path: Path
     assert walked == [len(finished), 6 - len(finished)]  # the stopped session counted too
     assert summary["all_sessions"]["walked"] == 6
     assert os.path.isfile(out / "summary.md")
+
+
+# Hides Dask from one interpreter (an import of it fails as on a machine without the extra).
+_NO_DASK = "import sys; sys.modules['distributed'] = None; from bt_probe.cli.main import main; "
+
+
+def test_without_dask_workers_are_local_processes_and_a_scheduler_is_refused(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "c"
+    argv = ["campaign", "--terrains", "random:2:7", "--max-time", "30", "--no-progress"]
+    code = _NO_DASK + f"sys.exit(main({[*argv, '--workers', '2', '--out', str(out)]!r}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["engine"] == "a pool of 2 local processes (Dask not installed)"
+    assert summary["finished"] == 2
+    refused = [*argv, "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "d")]
+    code = _NO_DASK + f"sys.exit(main({refused!r}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().endswith("install it)") and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "d").exists()
+
+
+def test_a_campaign_whose_scheduler_cannot_be_reached_leaves_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "c"
+    proc = bt_probe("campaign", "--terrains", "random:2:7", "--scheduler", f"tcp://127.0.0.1:{_free_port()}",
+                    "--no-progress", "--out", str(out), cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 2 and "cannot reach it" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()

@@ -7,11 +7,13 @@ status is 0 when every run was walked (whatever its outcome), 5 when some could 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bt_probe.cli import common
+from bt_probe.errors import RunError
 
 if TYPE_CHECKING:
     from bt_probe.run.campaign import CampaignProgress
@@ -66,7 +68,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bt_probe.robot import backend_table
-    from bt_probe.run.campaign import CampaignSpec, open_campaign, run_campaign
+    from bt_probe.run.campaign import RUNS, CampaignSpec, open_campaign, run_campaign
 
     backends = tuple(dict.fromkeys(args.backends or ["kinematic"]))
     for backend in backends:
@@ -82,11 +84,18 @@ def main(args: argparse.Namespace) -> int:
         backend_options=tuple((b, tuple(sorted(o.items()))) for b, o in options.items()),
     )
     out = args.out or common.default_run_dir("campaign", Path(args.terrains).name)
-    open_campaign(out, spec, force=args.force)
+    engine = common.engine_spec(args)
+    resumed = open_campaign(out, spec, force=args.force)
     bar = _bar(args.progress)
-    summary = run_campaign(spec, out, common.engine_spec(args), on_progress=bar)
-    if bar is not None:
-        bar.close()
+    try:
+        summary = run_campaign(spec, out, engine, on_progress=bar)
+    except RunError:
+        if not resumed and not (out / RUNS).is_dir():  # an engine that never ran: no trace
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
     print((out / "summary.md").read_text(encoding="utf-8"), end="")
     print(f"summary: {out / 'summary.json'}")
     return 5 if summary["errors"] else 0

@@ -240,4 +240,4 @@ def engine_spec(args: argparse.Namespace) -> Any:
         raise RunError(f"--workers must be at least 1, got {args.workers}")
     if args.scheduler is not None and args.workers != 1:
         raise RunError("give --workers or --scheduler, not both (the cluster has its workers)")
-    return EngineSpec(args.workers, args.scheduler)
+    return EngineSpec(args.workers, args.scheduler).check()

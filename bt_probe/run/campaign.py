@@ -184,12 +184,12 @@ def run_campaign(
     todo = [t for t in tasks if t["id"] not in finished]
     progress = CampaignProgress(total=len(tasks), skipped=len(finished))
     docs = {t["id"]: t["testbed_doc"] for t in todo}
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     failures: dict[str, str] = _read_failures(out)
-    workers = 0
+    workers, used = 0, engine.describe()
     try:
         with Engine(engine) as eng:
-            workers = eng.workers
+            workers, used = eng.workers, eng.describe()
             if on_progress:
                 on_progress(progress)
             for i, answer in eng.map(walk_task, todo):
@@ -201,11 +201,13 @@ def run_campaign(
         sessions = _read_list(out / SESSIONS)
         sessions.append(
             {
-                "engine": engine.describe(),
+                "engine": used,
                 "workers": workers,
                 "walked": progress.done,
                 "skipped_as_finished": len(finished),
                 "wall_time_s": round(time.perf_counter() - t0, 2),
+                # what this process spent (engine, writing runs), beside the workers' walking
+                "client_cpu_s": round(time.process_time() - cpu0, 2),
             }
         )
         atomic.write_json(out / SESSIONS, sessions)

@@ -39,6 +39,12 @@ class EngineSpec:
     def distributed(self) -> bool:
         return self.scheduler is not None or self.workers > 1
 
+    def check(self) -> EngineSpec:
+        """This spec, if this machine can run it: a scheduler needs Dask (one line if not)."""
+        if self.scheduler is not None and not _has_distributed():
+            _import_distributed()  # raises the one-line RunError
+        return self
+
     def describe(self) -> str:
         if self.scheduler:
             return f"dask scheduler {self.scheduler}"
@@ -80,13 +86,18 @@ class Engine:
                         f"--scheduler {self.spec.scheduler}: cannot reach it ({e})"
                     ) from None
             else:
-                self._cluster = distributed.LocalCluster(
-                    n_workers=self.spec.workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=50,
-                )
+                import dask
+
+                # Workers' statistical profiler samples the walk's stack every 10 ms: a cost
+                # for nobody here (no dashboard), so it is off in the cluster we start.
+                with dask.config.set({"distributed.worker.profile.enabled": False}):
+                    self._cluster = distributed.LocalCluster(
+                        n_workers=self.spec.workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=50,
+                    )
                 self._client = distributed.Client(self._cluster)
             self._stack.callback(self._close)
         return self
@@ -99,6 +110,12 @@ class Engine:
             self._client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+    def describe(self) -> str:
+        """What runs the tasks, as it is (a pool stands in for Dask where Dask is missing)."""
+        if self._pool is not None:
+            return f"a pool of {self.spec.workers} local processes (Dask not installed)"
+        return self.spec.describe()
 
     @property
     def workers(self) -> int:
@@ -157,9 +174,11 @@ def _first_line(e: BaseException) -> str:
 
 
 def _has_distributed() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("distributed") is not None
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def _import_distributed() -> Any:

@@ -45,7 +45,8 @@ class TerrainParameters:
         min_size: the smallest patch side; the largest is the platform's width (sides are
             log-uniform in between).
         materials: the patch materials (default: every collapsible one in the table).
-        start_x: the range of the body's start along x.
+        start_x: the range of the body's start along x (a start whose feet would not all
+            stand on the platform, foot discs included, is drawn again).
         start_y: the largest start offset across (either side of the centre line).
         start_yaw: the largest start heading either side of straight ahead.
         clearance: how far a patch stays from every start foot's edge (besides the foot's
@@ -93,10 +94,7 @@ def random_terrain(
     materials = materials or load_materials()
     kinds = p.materials or tuple(sorted(n for n, m in materials.items() if m.collapsible))
     rng = np.random.default_rng([seed, index])
-    x0 = float(rng.uniform(*p.start_x))
-    y0 = float(rng.uniform(-p.start_y, p.start_y))
-    yaw = float(rng.uniform(-p.start_yaw, p.start_yaw))
-    feet = initial_stance(robot, np.array([x0, y0]), yaw, robot.gait.default, robot.gait.stance)
+    x0, y0, yaw, feet = _start(rng, p, robot, FOOT_RADIUS)  # every start foot's disc on it
     keep_out = FOOT_RADIUS + p.clearance
     ahead = float(feet[:, 0].max()) + keep_out
     n = int(rng.integers(0, p.max_patches + 1))
@@ -143,6 +141,28 @@ def random_terrain(
         doc["region"] = regions
     testbed = parse_testbed(Table(doc, Path(f"{name}.toml"), ""), materials)
     return Terrain(name, testbed, doc)
+
+
+def _start(
+    rng: np.random.Generator, p: TerrainParameters, robot: RobotDescription, keep_out: float
+) -> tuple[float, float, float, np.ndarray]:
+    """A random start (x, y, yaw) whose start feet all stand at least `keep_out` inside the
+    platform's edges (drawn again until they do), and those feet (n x 2, m)."""
+    for _ in range(p.attempts):
+        x0 = float(rng.uniform(*p.start_x))
+        y0 = float(rng.uniform(-p.start_y, p.start_y))
+        yaw = float(rng.uniform(-p.start_yaw, p.start_yaw))
+        stance = robot.gait.default, robot.gait.stance
+        feet = initial_stance(robot, np.array([x0, y0]), yaw, *stance)
+        inside_x = (feet[:, 0] >= keep_out) & (feet[:, 0] <= p.length - keep_out)
+        inside_y = np.abs(feet[:, 1]) <= p.width / 2 - keep_out
+        if bool(np.all(inside_x & inside_y)):
+            return x0, y0, yaw, feet
+    raise RunError(
+        f"random terrain: no start within start_x {p.start_x}, start_y {p.start_y}, "
+        f"start_yaw {p.start_yaw} keeps every start foot on a {p.length} x {p.width} m "
+        "platform; widen the platform or move start_x"
+    )
 
 
 def _overlap(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
