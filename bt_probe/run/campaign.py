@@ -444,10 +444,7 @@ def _plots(out: Path, backends: Iterable[str], rows: list[dict[str, Any]]) -> No
     ax.set_ylabel("runs")
     ax.set_title("outcomes")
     ax.legend()
-    fig.tight_layout()
-    with atomic.replacing(out / "outcomes.png", ".png") as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    _save(fig, out / "outcomes.png")
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for backend in backends:
         mins = [
@@ -460,8 +457,15 @@ def _plots(out: Path, backends: Iterable[str], rows: list[dict[str, Any]]) -> No
     ax.set_xlabel("smallest stability margin of a run (cm)")
     ax.set_ylabel("runs")
     ax.legend()
+    _save(fig, out / "margins.png")
+
+
+def _save(fig: Any, path: Path) -> None:
+    """Write a finished figure as PNG, whole or not at all, and free it."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
-    with atomic.replacing(out / "margins.png", ".png") as tmp:
+    with atomic.replacing(path, ".png") as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
 
