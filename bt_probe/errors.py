@@ -31,6 +31,11 @@ class RunError(BtProbeError):
     """A run cannot start or continue for a reason the user can fix (bad option, port, tree)."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a `kill`, a service stop), taken down the same path as Ctrl-C: the robot is
+    left safe and a stopped campaign still logs its session."""
+
+
 def import_failure(what: str, exc: BaseException) -> str:
     """One line saying that `what` (a plugin, say) failed to import, and the first line of why."""
     text = str(exc).strip()

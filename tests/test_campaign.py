@@ -218,7 +218,10 @@ def _wait_for_workers(address: str, n: int, timeout: float = 60.0) -> None:
         client.wait_for_workers(n, timeout=timeout)
 
 
-def test_a_campaign_killed_halfway_finishes_without_walking_again(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_campaign_killed_halfway_finishes_without_walking_again(
+    tmp_path: Path, sig: signal.Signals, status: int
+) -> None:
     out = tmp_path / "c"
     args = [sys.executable, "-m", "bt_probe", "campaign", "--terrains", "random:6:8",
             "--max-time", "40", "--no-progress", "--out", str(out)]  # fmt: skip
@@ -229,8 +232,9 @@ def test_a_campaign_killed_halfway_finishes_without_walking_again(tmp_path: Path
         assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
         assert time.monotonic() < deadline, "no run finished"
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(60)
+    proc.send_signal(sig)
+    assert proc.wait(60) == status
+    assert proc.stderr is not None and "Traceback" not in proc.stderr.read()
     finished = {p.parent.name for p in runs.glob("*/result.json")}
     assert 2 <= len(finished) < 6
     assert all(not p.name.startswith(".") for p in runs.iterdir())  # nothing half-written

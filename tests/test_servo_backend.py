@@ -46,7 +46,7 @@ from bt_probe.backends.servo_checks import (  # noqa: E402
 )
 from bt_probe.cli import main as cli  # noqa: E402
 from bt_probe.dxl import control_table as ct  # noqa: E402
-from bt_probe.errors import RunError  # noqa: E402
+from bt_probe.errors import RunError, Terminated  # noqa: E402
 from bt_probe.robot.backend import BackendFault  # noqa: E402
 from bt_probe.run import runner  # noqa: E402
 from bt_probe.run.runner import RunSpec  # noqa: E402
@@ -378,7 +378,11 @@ def test_lost_port_emulator_killed_mid_walk():
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_safely_and_keeps_the_record():
+@pytest.mark.parametrize(
+    ("stop", "reason"),
+    [(KeyboardInterrupt, "interrupted (Ctrl-C)"), (Terminated, "terminated (SIGTERM)")],
+)
+def test_ctrl_c_stops_safely_and_keeps_the_record(stop: type[BaseException], reason: str):
     with emulator() as (_, path):
         made: list[ServoBackend] = []
         ticks = []
@@ -390,7 +394,7 @@ def test_ctrl_c_stops_safely_and_keeps_the_record():
         def interrupt(_walk: object) -> None:
             ticks.append(1)
             if len(ticks) == 15:
-                raise KeyboardInterrupt
+                raise stop
 
         spec = RunSpec(
             backend="servo", backend_options={"port": path}, testbed="flat", max_time=30.0
@@ -398,8 +402,8 @@ def test_ctrl_c_stops_safely_and_keeps_the_record():
         result, record = runner.run(
             spec, progress=False, on_tick=interrupt, backend_factory=factory
         )
-        assert (result.outcome, record["reason"]) == ("fault", "interrupted (Ctrl-C)")
-        assert record["backend_fault"]["fault"] == "interrupted (Ctrl-C)"
+        assert (result.outcome, record["reason"]) == ("fault", reason)
+        assert record["backend_fault"]["fault"] == reason
         assert_safe(path)
 
 

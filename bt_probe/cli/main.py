@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from bt_probe import __version__
 from bt_probe.cli import common
-from bt_probe.errors import BtProbeError
+from bt_probe.errors import BtProbeError, Terminated
 
 
 @dataclass(frozen=True)
@@ -101,8 +103,14 @@ def build_parser(command: str | None = None) -> tuple[argparse.ArgumentParser, C
     return p, runner
 
 
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         parser, run = build_parser(chosen_command(argv))
         args = parser.parse_args(argv)
@@ -112,9 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     except BtProbeError as exc:
         print(f"bt-probe: error: {str(exc).replace(chr(10), ' ')}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        print("bt-probe: interrupted; robot left holding its pose", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        how, code = ("terminated", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
+        print(f"bt-probe: {how}; robot left holding its pose", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

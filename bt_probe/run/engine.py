@@ -18,6 +18,7 @@ numbers, strings): a Dask worker imports bt_probe to run them.
 from __future__ import annotations
 
 import contextlib
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -90,7 +91,13 @@ class Engine:
 
                 # Workers' statistical profiler samples the walk's stack every 10 ms: a cost
                 # for nobody here (no dashboard), so it is off in the cluster we start.
-                with dask.config.set({"distributed.worker.profile.enabled": False}):
+                # The scheduler's HTTP endpoint (health, metrics; no dashboard here) moves to a
+                # free port when 8787 is taken, as by another campaign: nothing to warn about.
+                with (
+                    dask.config.set({"distributed.worker.profile.enabled": False}),
+                    warnings.catch_warnings(),
+                ):
+                    warnings.filterwarnings("ignore", "Port .* is already in use")
                     self._cluster = distributed.LocalCluster(
                         n_workers=self.spec.workers,
                         threads_per_worker=1,

@@ -21,6 +21,7 @@ import py_trees
 from py_trees.common import Status
 
 from bt_probe.bt.loader import load_tree
+from bt_probe.errors import Terminated
 from bt_probe.model.robot_description import RobotDescription, load_robot
 from bt_probe.model.testbed import Testbed, load_testbed
 from bt_probe.robot import backend_table
@@ -254,12 +255,13 @@ def run(
         outcome, reason, backend_fault = "fault", str(fault), fault.to_dict()
         t = robot.time if fault.time is None else fault.time
         alerts.check("fault", fault.leg, True, t)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         walk.backend.safe_stop()
         if has(walk.backend, Capability.GROUND_TRUTH):
             raise  # a simulation is simply interrupted
-        # on the robot a Ctrl-C is the operator's stop: keep the record of the walk
-        outcome, reason = "fault", "interrupted (Ctrl-C)"
+        # on the robot a Ctrl-C (or a SIGTERM) is the operator's stop: keep the walk's record
+        how = "terminated (SIGTERM)" if isinstance(stop, Terminated) else "interrupted (Ctrl-C)"
+        outcome, reason = "fault", how
         backend_fault = BackendFault(reason, time=robot.time).to_dict()
         alerts.check("fault", None, True, robot.time)
     finally:
