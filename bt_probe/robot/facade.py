@@ -19,7 +19,7 @@ from bt_probe.model.kinematics import (
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.robot.backend import Backend, Sensing
-from bt_probe.walk.force_model import _solve3, predicted_forces
+from bt_probe.walk.force_model import plane_fit, predicted_forces
 
 
 class Robot:
@@ -107,15 +107,7 @@ class Robot:
         error = (self.loads[st] - predicted).tolist()
         xs, ys = self.feet[st, 0].tolist(), self.feet[st, 1].tolist()
         # take away the part of the error that changes total force or moment
-        s = float(len(xs))
-        sx, sy = sum(xs), sum(ys)
-        sxx = sum(x * x for x in xs)
-        sxy = sum(x * y for x, y in zip(xs, ys, strict=True))
-        syy = sum(y * y for y in ys)
-        e0 = sum(error)
-        e1 = sum(e * x for e, x in zip(error, xs, strict=True))
-        e2 = sum(e * y for e, y in zip(error, ys, strict=True))
-        lam = _solve3([[s, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]], (e0, e1, e2))
+        lam = plane_fit(xs, ys, error)
         if lam is None:  # feet in a line: the general solver
             rows = np.vstack([np.ones(st.size), self.feet[st, 0], self.feet[st, 1]])
             err = np.asarray(error)

@@ -186,6 +186,16 @@ def _plane(
     return _solve3([[s, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]], (t0 - r0, t1 - r1, t2 - r2))
 
 
+def plane_fit(xs: list[float], ys: list[float], values: list[float]) -> tuple[float, ...] | None:
+    """The least-squares plane a + b x + c y through `values` at the feet (xs, ys), in plain
+    floats; None when the feet are in a line (the normal equations are singular)."""
+    e0 = sum(values)
+    e1 = sum(e * x for e, x in zip(values, xs, strict=True))
+    e2 = sum(e * y for e, y in zip(values, ys, strict=True))
+    n = len(xs)
+    return _plane(xs, ys, [1.0] * n, [0.0] * n, None, (e0, e1, e2))
+
+
 def _polish(
     rows: np.ndarray, target: np.ndarray, k: np.ndarray, d: np.ndarray, loaded: np.ndarray
 ) -> np.ndarray | None:
