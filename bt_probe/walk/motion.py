@@ -8,6 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
+#: A motion counts as finished this close before its duration (s). Posing paths are whole
+#: numbers of posing steps and swings whole centimetres, so many durations are a whole number
+#: of control periods; without the tolerance, 1e-15 s of rounding in the clock or the path
+#: length decides whether such a motion ends on that tick or one period later.
+TIME_TOLERANCE = 1e-9
+
 
 class PolylineMove:
     """Constant-speed travel along a polyline, with a smooth (smoothstep) start and stop."""
@@ -23,7 +29,7 @@ class PolylineMove:
 
     def at(self, t: float) -> np.ndarray:
         """The point reached t seconds after the start (the end point once done)."""
-        if self.duration <= 0.0 or t >= self.duration:
+        if self.done(t):
             return self.points[-1].copy()
         u = max(t, 0.0) / self.duration
         s = self.length * (u * u * (3.0 - 2.0 * u))
@@ -34,7 +40,8 @@ class PolylineMove:
         return self.points[i] + w * (self.points[i + 1] - self.points[i])
 
     def done(self, t: float) -> bool:
-        return t >= self.duration
+        """Whether t seconds after the start is the end (to within `TIME_TOLERANCE`)."""
+        return t >= self.duration - TIME_TOLERANCE
 
 
 def swing_path(start: np.ndarray, end: np.ndarray, height: float) -> np.ndarray:
