@@ -21,13 +21,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from bt_probe.model.kinematics import leg_kinematics
+from bt_probe.model.leg_set import leg_set
 from bt_probe.model.materials import Material
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
 from bt_probe.robot.backend import BackendOption, Capability, CollapseEvent, Sensing, Truth
 from bt_probe.walk.force_model import equilibrium_loads, first_guess
-from bt_probe.walk.geometry import stability_margin
+from bt_probe.walk.geometry import HULL_REL_TOL
 
 #: A foot held within this distance of the surface level is standing there (m).
 STAND_BAND = 1e-3
@@ -64,6 +65,8 @@ class KinematicBackend:
         self.fell: str | None = None
         self.loads = np.zeros(0)
         self._last_z: np.ndarray | None = None
+        self._region_arrays_for: Testbed | None = None
+        self._region_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def time(self) -> float:
@@ -73,6 +76,7 @@ class KinematicBackend:
         self.robot = robot
         self.period = robot.control_period
         self.legs = [leg_kinematics(leg) for leg in robot.legs]
+        self.leg_set = leg_set(robot)
         self.leg_k = robot.stance.leg_stiffness
         self.loads = np.zeros(len(self.legs))
         self._unsupported_for = np.zeros(len(self.legs))
@@ -90,85 +94,90 @@ class KinematicBackend:
 
     def feet_world(self) -> np.ndarray:
         """Where the feet are now (n x 3, world)."""
-        return self.body.to_world(
-            np.array([leg.fk(qi) for leg, qi in zip(self.legs, self.q, strict=True)])
-        )
+        return self.body.to_world(self.leg_set.feet(self.q))
 
-    def _ground(self, xy: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per foot: whether solid ground is under it, and its ground stiffness (N/m);
-        `region` is the region under each foot (-1: none)."""
-        on = self.testbed.on_platform(xy)
-        k = np.full(len(xy), self.testbed.surface.stiffness)
-        for i, r in enumerate(region):
-            if r >= 0:
-                k[i] = self.testbed.regions[r].material.stiffness
-                if self.collapsed[r]:
-                    on[i] = False
-        return on, k
+    def _regions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The regions' bounds, stiffness and strength as arrays, for the testbed of now
+        (`set_region_material` replaces it)."""
+        if self._region_arrays is None or self._region_arrays_for is not self.testbed:
+            tb = self.testbed
+            self._region_arrays = (
+                np.ascontiguousarray(tb.region_bounds, dtype=float).reshape(-1, 4),
+                np.array([r.material.stiffness for r in tb.regions], dtype=float),
+                np.array([r.strength for r in tb.regions], dtype=float),
+            )
+            self._region_arrays_for = tb
+        return self._region_arrays
 
     def _settle(self) -> None:
-        feet = self.feet_world()
+        """Loads, collapses and falls for the feet where they now are."""
+        from bt_probe.backends import kinematic_contact as contact  # numba loads on first use
+
+        feet = np.ascontiguousarray(self.feet_world())
         descent = np.zeros(len(feet)) if self._last_z is None else self._last_z - feet[:, 2]
         self._last_z = feet[:, 2].copy()
-        xy = feet[:, :2]
-        region = self.testbed.region_index(xy)
-        solid, k_ground = self._ground(xy, region)
-        k = 1.0 / (1.0 / self.leg_k + 1.0 / k_ground)
-        depth = -feet[:, 2]  # below the surface > 0; a foot above it is engaged only by sag
-        for _ in range(len(self.testbed.regions) + 1):
-            loads = _spring_equilibrium(self.body.xy, xy, k, depth, solid, self.robot.weight)
-            broke = self._check_collapse(loads, region, descent)
-            if broke is None:
+        n = len(feet)
+        region, solid, k = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
+        bounds, region_k, strength = self._regions()
+        tb = self.testbed
+        contact.ground(
+            feet, bounds, self.collapsed, region_k, tb.surface.stiffness, tb.length,
+            tb.width / 2.0, self.leg_k, region, solid, k,
+        )  # fmt: skip
+        cx, cy = self.body.x, self.body.y
+        weight = self.robot.weight
+        loads = np.empty(n)
+        for _ in range(len(tb.regions) + 1):
+            if not contact.spring_split(feet, k, solid, cx, cy, weight, loads):
+                xy, depth = feet[:, :2], -feet[:, 2]
+                loads = _spring_equilibrium(self.body.xy, xy, k, depth, solid, weight)
+            broke = int(contact.first_breaking(loads, region, self.collapsed, strength))
+            if broke < 0:
                 break
+            self._collapse(broke, int(region[broke]), float(loads[broke]), descent)
             solid[broke] = False
         self.loads = loads
-        self._check_fall(feet, solid, loads)
+        self._check_fall(feet, solid, loads, region)
 
-    def _check_collapse(
-        self, loads: np.ndarray, region: np.ndarray, descent: np.ndarray
-    ) -> int | None:
-        """Latch the first collapsible patch loaded past its strength; the foot on it.
+    def _collapse(self, foot: int, region: int, load: float, descent: np.ndarray) -> None:
+        """Latch patch `region`, given way under `foot` at `load` (N). The foot was probing
+        when it was being driven down (`descent` over the last period over PROBING_STEP), as
+        the PyBullet backend tells a probe from a step."""
+        self.collapsed[region] = True
+        leg = self.robot.legs[foot].name
+        probing = bool(descent[foot] > PROBING_STEP)
+        self.events.append(CollapseEvent(self._time, region, leg, load, probing))
 
-        `region` is the region under each foot. The foot was probing when it was being driven
-        down (`descent` over the last period over PROBING_STEP), as the PyBullet backend tells
-        a probe from a step."""
-        for i in np.flatnonzero(loads > 0.0):
-            r = int(region[i])
-            if r < 0 or self.collapsed[r] or loads[i] <= self.testbed.regions[r].strength:
-                continue
-            self.collapsed[r] = True
-            leg = self.robot.legs[i].name
-            probing = bool(descent[i] > PROBING_STEP)
-            self.events.append(CollapseEvent(self._time, r, leg, float(loads[i]), probing))
-            return int(i)
-        return None
-
-    def _check_fall(self, feet: np.ndarray, solid: np.ndarray, loads: np.ndarray) -> None:
+    def _check_fall(
+        self, feet: np.ndarray, solid: np.ndarray, loads: np.ndarray, region: np.ndarray
+    ) -> None:
         """A fall: a foot left standing where there is nothing to stand on, or tipping."""
+        from bt_probe.backends import kinematic_contact as contact
+
         if self.fell is not None:
             return
-        at_surface = np.abs(feet[:, 2]) <= STAND_BAND
-        unsupported = at_surface & ~solid
-        self._unsupported_for = np.where(unsupported, self._unsupported_for + self.period, 0.0)
-        worst = int(np.argmax(self._unsupported_for))
-        if self._unsupported_for[worst] >= STAND_TIME:
+        cx, cy = self.body.x, self.body.y
+        worst = int(
+            contact.fall(
+                feet, solid, loads, self._unsupported_for, self.period, cx, cy, STAND_BAND,
+                STAND_TIME, HULL_REL_TOL,
+            )
+        )  # fmt: skip
+        if worst >= 0:
             leg = self.robot.legs[worst].name
-            region = int(self.testbed.region_index(feet[worst : worst + 1, :2])[0])
-            where = self.testbed.regions[region].name if region >= 0 else "off the platform"
-            what = f"collapsed {where}" if region >= 0 else where
+            r = int(region[worst])
+            where = self.testbed.regions[r].name if r >= 0 else "off the platform"
+            what = f"collapsed {where}" if r >= 0 else where
             self.fell = f"{leg} put weight on {what} (t={self._time:.2f} s)"
-            return
-        loaded = loads > 1e-6
-        if loaded.sum() < 3 or stability_margin(self.body.xy, feet[loaded, :2]) < 0.0:
+        elif worst == -2:
             self.fell = f"tipped over at t={self._time:.2f} s (CoM outside the loaded feet)"
 
     def sense(self) -> Sensing:
         """Joint angles as commanded; torques a torque sensor would read for the model's
         loads (the body is level, so a foot's vertical load is its body-frame z force)."""
-        tau = [
-            leg.measured_torques_for_force(qi, np.array((0.0, 0.0, -load)))
-            for leg, qi, load in zip(self.legs, self.q, self.loads.tolist(), strict=True)
-        ]
+        forces = np.zeros((len(self.legs), 3))
+        forces[:, 2] = -self.loads
+        tau = self.leg_set.measured_torques(self.q, forces)
         return Sensing(self._time, [qi.copy() for qi in self.q], tau)
 
     def truth(self) -> Truth:
@@ -201,7 +210,7 @@ class KinematicBackend:
 
 
 #: What a snapshot leaves out: set once at start and never changed by a step.
-_FIXED = frozenset({"robot", "legs", "period", "leg_k", "seed"})
+_FIXED = frozenset({"robot", "legs", "leg_set", "period", "leg_k", "seed"})
 
 
 def _spring_equilibrium(
@@ -223,8 +232,7 @@ def _spring_equilibrium(
         return loads
     cx, cy = com.tolist()
     target = (weight * 1.0, weight * cx, weight * cy)
-    xs, ys = xy[idx, 0].tolist(), xy[idx, 1].tolist()
-    quick = first_guess(xs, ys, k[idx].tolist(), depth[idx].tolist(), target)
+    quick = first_guess(xy[idx, 0], xy[idx, 1], k[idx], depth[idx], target)
     if quick is not None:
         loads[idx] = quick
         return loads

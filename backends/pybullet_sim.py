@@ -89,6 +89,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from bt_probe.model.kinematics import leg_kinematics
+from bt_probe.model.leg_set import leg_set
 from bt_probe.model.materials import Material
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
@@ -264,6 +265,7 @@ class PyBulletBackend:
             raise RuntimeError("PyBulletBackend.start() called twice; make a new backend")
         self.desc = robot
         self.legs = [leg_kinematics(leg) for leg in robot.legs]
+        self.leg_set = leg_set(robot)
         self.substeps = max(1, round(robot.control_period * PHYSICS_HZ))
         self.client = pb.connect(pb.GUI if self.gui else pb.DIRECT)
         if self.client < 0:
@@ -449,7 +451,7 @@ class PyBulletBackend:
             )
         # Where the feet are meant to be (world), now and one command ago: only for telling a
         # probing foot (driven down) from one standing still when a tile gives way.
-        feet = body.to_world(np.array([leg.fk(qi) for leg, qi in zip(self.legs, q, strict=True)]))
+        feet = body.to_world(self.leg_set.feet(q))
         previous = self._commanded_feet
         self._previous_feet = feet if previous is None else previous
         self._commanded_feet = feet

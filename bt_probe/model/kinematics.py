@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import functools
 import math
-import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,18 +90,6 @@ def _dls_step(J: FloatArray, e: FloatArray, z: FloatArray) -> FloatArray:
         )
     )
     return J.T @ y + z
-
-
-def _outside(x: float, lo: float, hi: float) -> bool:
-    return not lo <= x <= hi
-
-
-def _clamp(x: float, lo: float, hi: float) -> float:
-    return min(max(x, lo), hi)
-
-
-def _dot(u: tuple[float, ...] | list[float], v: tuple[float, ...] | list[float]) -> float:
-    return sum(map(operator.mul, u, v))
 
 
 def _least_squares_force(J: FloatArray, tau: FloatArray) -> FloatArray | None:
@@ -206,6 +193,18 @@ class LegKinematics:
         self._recent: dict[tuple[float, ...], _Chain] = {}
         self._lower, self._upper = tuple(self.lower.tolist()), tuple(self.upper.tolist())
         self._rest = tuple(self.rest.tolist())
+        #: The chain and limits as leg_kernels.dls takes them (after `target, angles, state, tol,
+        #: max_iter`).
+        self._compiled = (
+            np.array(self._axes, dtype=np.int64),
+            self.offset,
+            self.links,
+            np.array(self._mount, dtype=float),
+            self.hip,
+            self.lower,
+            self.upper,
+            self.rest,
+        )
 
     # ------------------------------------------------------------------ forward kinematics
 
@@ -340,59 +339,38 @@ class LegKinematics:
     def _solve(
         self, target: FloatArray, angles: tuple[float, ...], tol: float, max_iter: int
     ) -> IKResult:
-        """One DLS attempt from `angles` (already within limits), in plain floats: a few
-        iterations per leg and tick, the hot path of every control period."""
-        lower, upper, rest = self._lower, self._upper, self._rest
-        tx, ty, tz = target.tolist()
-        best_err = math.inf
-        stall = 0
-        lam2 = _DAMPING * _DAMPING
-        for it in range(max_iter + 1):
-            chain = self._walk(angles)
-            px, py, pz = chain.foot
-            ex, ey, ez = tx - px, ty - py, tz - pz
-            err = math.sqrt(ex * ex + ey * ey + ez * ez)
-            if err < tol or it == max_iter:
-                return IKResult(np.array(angles), err, err < tol, it)
-            if err < 0.98 * best_err:
-                best_err, stall = err, 0
-            else:
-                stall += 1
-                if stall >= _STALL_WINDOW:
-                    return IKResult(np.array(angles), err, False, it)
-            scale = _MAX_TASK_STEP / err if err > _MAX_TASK_STEP else 1.0
-            ex, ey, ez = ex * scale, ey * scale, ez * scale
-            pull = [
-                min(max(_NULL_GAIN * (r - a), -_NULL_STEP), _NULL_STEP)
-                for r, a in zip(rest, angles, strict=True)
-            ]
-            j0, j1, j2 = chain.rows
-            # dq = J^T (J J^T + lambda^2 I)^-1 (e - J pull) + pull, the 3 x 3 solve by cofactors
-            a, b, c = _dot(j0, j0) + lam2, _dot(j0, j1), _dot(j0, j2)
-            d, f = _dot(j1, j1) + lam2, _dot(j1, j2)
-            g = _dot(j2, j2) + lam2
-            r0, r1, r2 = ex - _dot(j0, pull), ey - _dot(j1, pull), ez - _dot(j2, pull)
-            c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
-            c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
-            det = a * c00 + b * c01 + c * c02
-            y0 = (c00 * r0 + c01 * r1 + c02 * r2) / det
-            y1 = (c01 * r0 + c11 * r1 + c12 * r2) / det
-            y2 = (c02 * r0 + c12 * r1 + c22 * r2) / det
-            dq = [u * y0 + v * y1 + w * y2 + z for u, v, w, z in zip(j0, j1, j2, pull, strict=True)]
-            moved = list(map(operator.add, angles, dq))
-            if any(map(_outside, moved, lower, upper)):
-                J = chain.jacobian()
-                dq = self._limited_step(
-                    np.array(angles), J, np.array((ex, ey, ez)), np.array(pull), np.array(dq)
-                ).tolist()
-                moved = list(map(operator.add, angles, dq))
-            big = max(map(abs, dq))
-            if big > _MAX_JOINT_STEP:
-                k = _MAX_JOINT_STEP / big
-                dq = [s * k for s in dq]
-                moved = list(map(operator.add, angles, dq))
-            angles = tuple(map(_clamp, moved, lower, upper))
-        raise AssertionError("unreachable")  # pragma: no cover
+        """One DLS attempt from `angles` (already within limits), compiled (`leg_kernels`): a
+        few iterations per leg and tick, the hot path of every control period. A step that
+        meets a joint limit comes back here for the active-set re-solve."""
+        from bt_probe.model import leg_kernels as k  # numba loads on the first solve, not on import
+
+        q = np.array(angles, dtype=float)
+        state = np.array([0.0, 0.0, math.inf, 0.0])
+        foot, jac = np.empty(3), np.empty((3, self.n))
+        err3, pull, dq = np.empty(3), np.empty(self.n), np.empty(self.n)
+        t = np.ascontiguousarray(target, dtype=float)
+        lower, upper = self.lower, self.upper
+        while True:
+            code = k.dls(t, q, state, tol, max_iter, *self._compiled, foot, jac, err3, pull, dq)
+            if code != k.LIMITED:
+                break
+            step = self._limited_step(q.copy(), jac.copy(), err3.copy(), pull.copy(), dq.copy())
+            k.finish_step(q, step, lower, upper)
+            state[0] += 1.0
+        self._remember(tuple(q.tolist()), foot, jac)
+        err = float(state[1])
+        return IKResult(q, err, code == k.DONE and err < tol, int(state[0]))
+
+    def _remember(self, angles: tuple[float, ...], foot: FloatArray, jac: FloatArray) -> None:
+        """Keep a chain the compiled solver walked, as `_walk` keeps its own."""
+        if angles in self._recent:
+            return
+        if len(self._recent) >= _RECENT_CHAINS:
+            del self._recent[next(iter(self._recent))]
+        rows = jac.tolist()
+        self._recent[angles] = _Chain(
+            tuple(foot.tolist()), (tuple(rows[0]), tuple(rows[1]), tuple(rows[2]))
+        )
 
     def _limited_step(
         self, q: FloatArray, J: FloatArray, e: FloatArray, pull: FloatArray, dq: FloatArray

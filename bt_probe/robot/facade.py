@@ -16,6 +16,7 @@ from bt_probe.model.kinematics import (
     leg_kinematics,
     workspace_radius,
 )
+from bt_probe.model.leg_set import leg_set
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.robot.backend import Backend, Sensing
@@ -29,6 +30,7 @@ class Robot:
         self.desc = desc
         self.backend = backend
         self.legs = [leg_kinematics(leg) for leg in desc.legs]
+        self.leg_set = leg_set(desc)
         self.names = desc.leg_names
         self.n = len(self.legs)
         self.hips = np.array([k.hip for k in self.legs])
@@ -72,10 +74,9 @@ class Robot:
         feet = self.feet.copy()
         feet[:, 2] += self.level
         targets = self.body.to_body(feet)
-        for i, leg in enumerate(self.legs):
-            res = leg.ik(targets[i], None if cold else self.q[i], tol=IK_SOLVE_TOLERANCE)
-            self.q[i] = res.q
-            self.ik_error[i] = res.error
+        self.q, self.ik_error = self.leg_set.ik(
+            targets, None if cold else self.q, IK_SOLVE_TOLERANCE
+        )
 
     def apply(self) -> None:
         """Solve IK for the present commands and send the joint targets to the backend."""
@@ -100,6 +101,17 @@ class Robot:
         self.level[~self.stance] = 0.0
         if m.load_levelling_gain <= 0.0 or st.size < 4:
             return
+        from bt_probe.robot.levelling_kernel import level_step  # numba loads on first use
+
+        cx, cy = self.body.x, self.body.y
+        feet_xy = np.ascontiguousarray(self.feet[:, :2])
+        if level_step(
+            feet_xy, self.stance, self.loads, cx, cy, self.weight, m.contact_force,
+            m.load_levelling_gain, self.desc.stance.leg_stiffness, m.load_levelling_limit,
+            self.level,
+        ):  # fmt: skip
+            return
+        # the general solvers: feet in a line, or a split that is not the first guess
         touching = np.flatnonzero(~self.stance & (self.loads >= m.contact_force))
         feet = np.vstack([self.feet[st, :2], self.feet[touching, :2]])
         fixed = {st.size + k: float(self.loads[j]) for k, j in enumerate(touching)}
@@ -133,13 +145,10 @@ class Robot:
         self.sensed = s
         rot = self.body.rotation()
         gravity = rot.T @ np.array([0.0, 0.0, -self.desc.gravity]) if self._link_weights else None
-        feet = np.empty((self.n, 3))
-        for i, leg in enumerate(self.legs):
-            force_body = leg.foot_force(s.q[i], s.tau[i], gravity_body=gravity)
-            # The foot pushes down on the ground; the load it carries is the reaction's z
-            # (the body is level: its z is the world's).
-            self.loads[i] = -force_body[2]
-            feet[i] = leg.fk(s.q[i])
+        feet, forces = self.leg_set.sense(s.q, s.tau, gravity)
+        # A foot pushes down on the ground; the load it carries is the reaction's z (the body
+        # is level: its z is the world's).
+        self.loads[:] = -forces[:, 2]
         self.feet_measured = self.body.to_world(feet)
         return s
 

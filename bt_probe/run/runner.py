@@ -22,6 +22,7 @@ from py_trees.common import Status
 
 from bt_probe.bt.loader import load_tree
 from bt_probe.errors import Terminated
+from bt_probe.model.kinematics import IK_TOLERANCE
 from bt_probe.model.robot_description import RobotDescription, load_robot
 from bt_probe.model.testbed import Testbed, load_testbed
 from bt_probe.robot import backend_table
@@ -96,6 +97,7 @@ class AlertLog:
     def __init__(self) -> None:
         self.alerts: list[Alert] = []
         self._active: set[tuple[str, str | None]] = set()
+        self._legs: dict[str, np.ndarray] = {}
 
     def check(
         self,
@@ -112,6 +114,23 @@ class AlertLog:
             self._active.add(key)
         elif not active:
             self._active.discard(key)
+
+    def check_legs(
+        self,
+        kind: str,
+        names: list[str],
+        active: np.ndarray,
+        t: float,
+        values: np.ndarray,
+        limits: np.ndarray,
+    ) -> None:
+        """`check` for every leg at once (`active`, `values`, `limits` per leg); only the legs
+        whose condition changed since the last call are looked at."""
+        was = self._legs.get(kind)
+        changed = np.flatnonzero(active if was is None else active != was)
+        for i in changed.tolist():
+            self.check(kind, names[i], bool(active[i]), t, float(values[i]), float(limits[i]))
+        self._legs[kind] = active.copy()
 
 
 def _r(v: float | None, nd: int = 4) -> float | None:
@@ -211,21 +230,21 @@ def run(
     reason = ""
     backend_fault: dict | None = None
     limits_by_leg = ledger.limits
+    names = list(robot.names)
+    ik_limits = np.full(robot.n, IK_TOLERANCE)
     try:
         while True:
             t = robot.time  # when this period's commands go out
             tick(tree, robot)
-            tick_statuses.append("".join(_LETTER[n.status] for n in nodes))
-            for i in range(robot.n):
-                bad = robot.ik_error[i] > 2e-3
-                alerts.check("workspace", robot.names[i], bad, t, robot.ik_error[i], 2e-3)
+            tick_statuses.append("".join([_LETTER[n.status] for n in nodes]))
+            bad = robot.ik_error > IK_TOLERANCE
+            alerts.check_legs("workspace", names, bad, t, robot.ik_error, ik_limits)
             if on_tick is not None:
                 on_tick(walk)
             t = robot.time
             lim = limits_by_leg()
-            for i in range(robot.n):
-                over = bool(robot.stance[i] and robot.loads[i] > lim[i])
-                alerts.check("force_limit", robot.names[i], over, t, robot.loads[i], lim[i])
+            over = robot.stance & (robot.loads > lim)
+            alerts.check_legs("force_limit", names, over, t, robot.loads, lim)
             stance = np.flatnonzero(robot.stance)
             if len(stance) >= 3:
                 margins.append(stability_margin(robot.body.xy, robot.feet[stance, :2]))

@@ -13,6 +13,7 @@ half-planes in CoM space).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
 _EPS = 1e-12
@@ -85,115 +86,62 @@ def equilibrium_loads(
     return f, float(np.abs(grad).max()) <= 1e-7 * scale
 
 
-def _solve3(h: list[list[float]], r: tuple[float, float, float]) -> tuple[float, ...] | None:
-    """x with h x = r for a symmetric 3 x 3 `h`, by cofactors; None when h is singular."""
-    (a, b, c), (_, d, f), (_, _, g) = h
-    c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
-    c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
-    det = a * c00 + b * c01 + c * c02
-    if not abs(det) > 1e-14 * abs(a * d * g) or det != det:
-        return None
-    r0, r1, r2 = r
-    return (
-        (c00 * r0 + c01 * r1 + c02 * r2) / det,
-        (c01 * r0 + c11 * r1 + c12 * r2) / det,
-        (c02 * r0 + c12 * r1 + c22 * r2) / det,
-    )
-
-
 def _first_guess(
     rows: np.ndarray, target: np.ndarray, k: np.ndarray, d: np.ndarray
 ) -> np.ndarray | None:
     """`first_guess` for numpy arguments (rows: 1, x, y of each foot)."""
     t0, t1, t2 = target.tolist()
-    f = first_guess(rows[1].tolist(), rows[2].tolist(), k.tolist(), d.tolist(), (t0, t1, t2))
-    return None if f is None else np.array(f)
+    return first_guess(rows[1], rows[2], k, d, (t0, t1, t2))
 
 
 def first_guess(
-    xs: list[float],
-    ys: list[float],
-    k: list[float],
-    d: list[float],
+    xs: ArrayLike,
+    ys: ArrayLike,
+    k: ArrayLike,
+    d: ArrayLike,
     target: tuple[float, float, float],
-) -> list[float] | None:
+) -> np.ndarray | None:
     """The loads when the feet that the unconstrained plane loads are the right set (the
-    common case, every control period), in plain floats; None to take the general path.
+    common case, every control period), compiled (`force_kernels`); None to take the general
+    path.
 
     The same two solves `equilibrium_loads` starts with (the plane over every foot, then over
     the feet it loads, checked against the KKT conditions), written for three unknowns."""
+    from bt_probe.walk import force_kernels  # numba loads on first use, not on import
+
+    x = np.ascontiguousarray(xs, dtype=float)
+    f = np.empty(x.shape[0])
     t0, t1, t2 = target
-    lam = _plane(xs, ys, k, d, None, target)
-    if lam is None:
-        return None
-    l0, l1, l2 = lam
-    loaded = [di + l0 + l1 * x + l2 * y > 0.0 for x, y, di in zip(xs, ys, d, strict=True)]
-    if not any(loaded):
-        return None
-    lam = _plane(xs, ys, k, d, loaded, target)
-    if lam is None:
-        return None
-    l0, l1, l2 = lam
-    comp = [di + l0 + l1 * x + l2 * y for x, y, di in zip(xs, ys, d, strict=True)]
-    tol = 1e-12 * max(1.0, max(abs(c) for c in comp))
-    f0 = f1 = f2 = 0.0
-    f: list[float] = []
-    for c, u, ki, x, y in zip(comp, loaded, k, xs, ys, strict=True):
-        if u:
-            if c < -tol:
-                return None
-            fi = ki * c if c > 0.0 else 0.0
-            f0 += fi
-            f1 += fi * x
-            f2 += fi * y
-            f.append(fi)
-        elif c > tol:
-            return None
-        else:
-            f.append(0.0)
-    scale = max(abs(t0), abs(t1), abs(t2), 1e-9)
-    if max(abs(f0 - t0), abs(f1 - t1), abs(f2 - t2)) > 1e-9 * scale:
-        return None
-    return f
+    ok = force_kernels.first_guess(
+        x,
+        np.ascontiguousarray(ys, dtype=float),
+        np.ascontiguousarray(k, dtype=float),
+        np.ascontiguousarray(d, dtype=float),
+        float(t0),
+        float(t1),
+        float(t2),
+        f,
+    )
+    return f if ok else None
 
 
-def _plane(
-    xs: list[float],
-    ys: list[float],
-    k: list[float],
-    d: list[float],
-    use: list[bool] | None,
-    target: tuple[float, float, float],
-) -> tuple[float, ...] | None:
-    """The plane (a, b, c) balancing `target` on springs k pre-compressed by d, over the feet
-    in `use` (all when None): sum_i k_i (d_i + a + b x_i + c y_i) (1, x_i, y_i) = target."""
-    s = sx = sy = sxx = sxy = syy = r0 = r1 = r2 = 0.0
-    for i, (x, y, ki, di) in enumerate(zip(xs, ys, k, d, strict=True)):
-        if use is not None and not use[i]:
-            continue
-        kx, ky = ki * x, ki * y
-        s += ki
-        sx += kx
-        sy += ky
-        sxx += kx * x
-        sxy += kx * y
-        syy += ky * y
-        kd = ki * di
-        r0 += kd
-        r1 += kd * x
-        r2 += kd * y
-    t0, t1, t2 = target
-    return _solve3([[s, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]], (t0 - r0, t1 - r1, t2 - r2))
+def plane_fit(xs: ArrayLike, ys: ArrayLike, values: ArrayLike) -> tuple[float, ...] | None:
+    """The least-squares plane a + b x + c y through `values` at the feet (xs, ys); None when
+    the feet are in a line (the normal equations are singular)."""
+    from bt_probe.walk import force_kernels
 
-
-def plane_fit(xs: list[float], ys: list[float], values: list[float]) -> tuple[float, ...] | None:
-    """The least-squares plane a + b x + c y through `values` at the feet (xs, ys), in plain
-    floats; None when the feet are in a line (the normal equations are singular)."""
-    e0 = sum(values)
-    e1 = sum(e * x for e, x in zip(values, xs, strict=True))
-    e2 = sum(e * y for e, y in zip(values, ys, strict=True))
-    n = len(xs)
-    return _plane(xs, ys, [1.0] * n, [0.0] * n, None, (e0, e1, e2))
+    x = np.ascontiguousarray(xs, dtype=float)
+    y = np.ascontiguousarray(ys, dtype=float)
+    e = np.ascontiguousarray(values, dtype=float)
+    e0 = e1 = e2 = 0.0
+    for ei, xi, yi in zip(e.tolist(), x.tolist(), y.tolist(), strict=True):
+        e0, e1, e2 = e0 + ei, e1 + ei * xi, e2 + ei * yi
+    n = x.shape[0]
+    out = np.empty(3)
+    ones, zeros = np.ones(n), np.zeros(n)
+    if not force_kernels.plane(x, y, ones, zeros, zeros.astype(bool), True, e0, e1, e2, out):
+        return None
+    return tuple(out.tolist())
 
 
 def _polish(
@@ -287,7 +235,7 @@ def _predicted_quick(
         if not free:
             return out
         xs, ys = [xs[i] for i in free], [ys[i] for i in free]
-    loads = first_guess(xs, ys, [1.0] * len(xs), [0.0] * len(xs), (b0, b1, b2))
+    loads = first_guess(xs, ys, np.ones(len(xs)), np.zeros(len(xs)), (b0, b1, b2))
     if loads is None:
         return None
     for i, f in zip(free, loads, strict=True):

@@ -19,7 +19,7 @@ numpy only; shapely appears in :func:`allowable_region_polygon`, which is for dr
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -40,7 +40,7 @@ __all__ = [
 
 #: Relative tolerance (times the point set's extent) under which a hull vertex counts as lying
 #: on the line through its neighbours and is dropped. Far below any physical length.
-_HULL_REL_TOL = 1e-13
+HULL_REL_TOL = 1e-13
 
 #: Absolute feasibility tolerance (m) for candidate points in :func:`favourable_point`, scaled
 #: up for coordinates larger than 1 m.
@@ -103,7 +103,7 @@ def _hull_list(pts: list[list[float]]) -> list[tuple[float, float]]:
         return srt
     xs = [p[0] for p in srt]
     ys = [p[1] for p in srt]
-    tol = _HULL_REL_TOL * max(xs[-1] - xs[0], max(ys) - min(ys))
+    tol = HULL_REL_TOL * max(xs[-1] - xs[0], max(ys) - min(ys))
 
     def chain(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
         out: list[tuple[float, float]] = []
@@ -208,32 +208,12 @@ def polygon_centroid(poly: np.ndarray) -> np.ndarray:
     return o + ((p + q) * cross[:, None]).sum(axis=0) / (3.0 * area2)
 
 
-def _segment_distance(
-    px: float, py: float, a: tuple[float, float], b: tuple[float, float]
-) -> float:
-    """Distance from (px, py) to the segment a-b (a == b allowed)."""
-    ex, ey = b[0] - a[0], b[1] - a[1]
-    wx, wy = px - a[0], py - a[1]
-    ee = ex * ex + ey * ey
-    s = min(max((wx * ex + wy * ey) / ee, 0.0), 1.0) if ee > 0.0 else 0.0
-    return math.hypot(wx - s * ex, wy - s * ey)
-
-
-def _edge_slacks(px: float, py: float, hull: list[tuple[float, float]]) -> list[float]:
-    """Signed distances from (px, py) to the edge lines of a CCW polygon, positive inside."""
-    out = []
-    for (ax, ay), (bx, by) in zip(hull, hull[1:] + hull[:1], strict=True):
-        ex, ey = bx - ax, by - ay
-        out.append((ex * (py - ay) - ey * (px - ax)) / math.hypot(ex, ey))
-    return out
-
-
 def stability_margin(com: np.ndarray, support: np.ndarray) -> float:
     """Signed distance from the CoM to the boundary of the support polygon.
 
     The static stability margin the paper reports (mean 15.1 cm): how far the CoM can be pushed
-    in the worst direction before the robot tips over. Scalar code: for a handful of feet it
-    is several times faster than numpy's per-call overhead.
+    in the worst direction before the robot tips over. Compiled (`margin_kernel`): the walk
+    asks for it every control period.
 
     Args:
         com: (2,) CoM position in the support plane.
@@ -244,25 +224,12 @@ def stability_margin(com: np.ndarray, support: np.ndarray) -> float:
         (minus the distance to the polygon). For a degenerate hull (a segment or a point, which
         has no interior) minus the distance to it; ``-inf`` for no support points.
     """
+    from bt_probe.walk import margin_kernel  # numba loads on first use, not on import
+
     px, py = _point2d(com, "com").tolist()
-    hull = _hull_list(_points2d(support, "support").tolist())
-    k = len(hull)
-    if k == 0:
-        return -math.inf
-    if k == 1:
-        return -math.hypot(px - hull[0][0], py - hull[0][1])
-    if k >= 3:
-        slack = min(_edge_slacks(px, py, hull))
-        if slack >= 0.0:
-            # Inside a convex polygon the nearest boundary point is the foot of the
-            # perpendicular on the nearest edge line.
-            return slack
-        edges: Iterable[tuple[tuple[float, float], tuple[float, float]]] = zip(
-            hull, hull[1:] + hull[:1], strict=True
-        )
-    else:
-        edges = iter([(hull[0], hull[1])])
-    return -min(_segment_distance(px, py, a, b) for a, b in edges)
+    pts = _points2d(support, "support")
+    xs, ys = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
+    return float(margin_kernel.margin(px, py, xs, ys, HULL_REL_TOL))
 
 
 # --------------------------------------------------------------------------------------------
