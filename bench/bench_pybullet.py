@@ -38,6 +38,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from bench_common import machine, write_result
 
 from bt_probe.backends import pybullet_sim
@@ -108,15 +109,58 @@ def baseline(testbed_name: str, periods: int) -> dict[str, Any]:
     }
 
 
-def walk(testbed_name: str, repeats: int) -> dict[str, Any]:
-    """`runner.run` on pybullet, `repeats` times; and `runner.prepare` alone, once."""
+class RecordingBackend(PyBulletBackend):
+    """PyBullet, keeping every command the walk sends (for `replay`)."""
+
+    def __init__(self, testbed: Any) -> None:
+        super().__init__(testbed)
+        self.commands: list[tuple[list[np.ndarray], Pose]] = []
+
+    def command(self, q: list[np.ndarray], body: Pose) -> None:
+        self.commands.append(([qi.copy() for qi in q], body))
+        super().command(q, body)
+
+
+def replay(testbed_name: str, commands: list[tuple[list[np.ndarray], Pose]]) -> dict[str, Any]:
+    """The walk's joint commands replayed open loop on a fresh backend standing in the start
+    pose: per period `command`, `step`, `sense`, as the walk drives the backend, with no tree,
+    IK, force estimate or runner. The same physics steps with the same motions, so what the
+    walk costs beyond it is the controller alone."""
+    backend, start_s = standing_backend(testbed_name)
+    try:
+        t0 = time.perf_counter()
+        for q, body in commands:
+            backend.command(q, body)
+            backend.step()
+            backend.sense()
+        wall = time.perf_counter() - t0
+    finally:
+        backend.close()
+    return {
+        "control_periods": len(commands),
+        "start_s": round(start_s, 3),
+        "loop_s": round(wall, 3),
+    }
+
+
+def walk(testbed_name: str, repeats: int, keep: list | None = None) -> dict[str, Any]:
+    """`runner.run` on pybullet, `repeats` times; and `runner.prepare` alone, once. `keep`, if
+    given, receives the first walk's commands (after the start)."""
     spec = RunSpec(backend="pybullet", testbed=testbed_name)
     walls, results = [], []
-    for _ in range(repeats):
+    for k in range(repeats):
+        made: list[RecordingBackend] = []
+
+        def factory(testbed: Any, made: list[RecordingBackend] = made) -> RecordingBackend:
+            made.append(RecordingBackend(testbed))
+            return made[-1]
+
         t0 = time.perf_counter()
-        result, _ = runner.run(spec, progress=False)
+        result, _ = runner.run(spec, progress=False, backend_factory=factory)
         walls.append(time.perf_counter() - t0)
         results.append(result)
+        if keep is not None and k == 0:
+            keep.extend(made[0].commands[1:])  # the first is Robot.start's
     t0 = time.perf_counter()
     prepared = runner.prepare(spec)
     prepare_s = time.perf_counter() - t0
@@ -143,15 +187,23 @@ def walk(testbed_name: str, repeats: int) -> dict[str, Any]:
 
 
 def overhead(testbed_name: str) -> dict[str, Any]:
-    """One walk and its baseline (the start pose held for the same physics steps): the
-    controller's overhead, walk wall time over the baseline's (what bench_speed compares)."""
-    first = walk(testbed_name, 1)
+    """One walk after a warm-up walk, and two baselines of the same physics steps: the start
+    pose held (the robot standing still), and the walk's commands replayed open loop (the
+    same motions). The controller's overhead is the walk's stepping loop over the replay's
+    (what bench_speed compares); over the held pose it also counts the physics of moving."""
+    walk(testbed_name, 1)  # warm-up: the SVM model and the compiled kernels load once
+    commands: list[tuple[list[np.ndarray], Pose]] = []
+    first = walk(testbed_name, 1, keep=commands)
     substeps = max(1, round(load_robot("hexapod").control_period * pybullet_sim.PHYSICS_HZ))
     periods = round(first["sim_time_s"] * pybullet_sim.PHYSICS_HZ / substeps)
     base = baseline(testbed_name, periods)
+    rep = replay(testbed_name, commands)
     return {
         "walk_wall_s": first["median_wall_s"],
+        "walk_loop_s": first["loop_wall_s"],
         "baseline_wall_s": base["wall_s"],
+        "replay_loop_s": rep["loop_s"],
+        "overhead_over_replay": round(first["loop_wall_s"] / rep["loop_s"], 3),
         "overhead": round(first["median_wall_s"] / base["wall_s"], 3),
         "over_bare_physics": round(first["loop_wall_s"] / base["bare_step_simulation_s"], 3),
         "outcome": first["outcome"],

@@ -16,8 +16,10 @@ the machine's load falls on both alike. For each version it measures:
 - svm: the shipped SVM's decision time per probe over every probe of the shipped datasets,
   and whether every decision is the same in both versions (bench/speed_probe.py holds what
   one interpreter measures);
-- pybullet: the controller's overhead on PyBullet, a whole experiment-a walk's wall time
-  over bare physics of the same steps (bench_pybullet's measure).
+- pybullet: the controller's overhead on PyBullet (bench_pybullet's `overhead`, after a
+  warm-up walk): a whole experiment-a walk's wall time over the start pose held for the same
+  physics steps (`overhead`), and the walk's stepping loop over its own commands replayed open
+  loop on a fresh backend (`overhead_over_replay`: the same steps and motions, no controller).
 
 It writes bench/results/speed.json and prints the ratios (baseline / current for times).
 Benches never assert times.
@@ -134,8 +136,9 @@ def summarise(part: str, by: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
                     for x, y in zip(bd["probabilities"], cd["probabilities"], strict=True)
                 )}  # fmt: skip
     if part == "pybullet":
-        return {f"{name}_overhead": round(statistics.median(r["overhead"] for r in rs), 3)
-                for name, rs in (("baseline", b), ("current", c))}  # fmt: skip
+        return {f"{name}_{key}": round(statistics.median(r[key] for r in rs), 3)
+                for name, rs in (("baseline", b), ("current", c))
+                for key in ("overhead", "overhead_over_replay")}  # fmt: skip
     return {}
 
 

@@ -27,7 +27,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from bt_probe.bt.loader import SubTreeNode, load_tree
-from bt_probe.run.runner import RunSpec, prepare
+from bt_probe.run.runner import RunSpec, prepare, run
 
 LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
 STATUS = {"S": Status.SUCCESS, "F": Status.FAILURE, "R": Status.RUNNING}
@@ -77,7 +77,11 @@ def mirror(node: Behaviour, leaves: dict[int, list[str]], clock: list[int]) -> B
 
 
 def tick_costs() -> dict[str, float]:
-    walk = prepare(RunSpec(tree="probe_walk", testbed="experiment-a"))
+    """Every tick of one walk, after a warm-up walk in the same process: what is loaded once
+    (the SVM model, compiled kernels from their cache) is not a tick's cost."""
+    spec = RunSpec(tree="probe_walk", testbed="experiment-a")
+    run(spec, progress=False)
+    walk = prepare(spec)
     tree, robot = walk.tree, walk.robot
     nodes = list(tree.root.iterate())
     leaf_ids = [id(n) for n in nodes if not n.children]
