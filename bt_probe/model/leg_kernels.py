@@ -34,6 +34,54 @@ LIMITED = 2
 
 
 @numba.njit(cache=True, nogil=True)
+def _frames(
+    angles: np.ndarray,
+    axes: np.ndarray,
+    offsets: np.ndarray,
+    links: np.ndarray,
+    mount: np.ndarray,
+    hip: np.ndarray,
+    jp: np.ndarray,
+    jw: np.ndarray,
+    centres: np.ndarray,
+    foot: np.ndarray,
+) -> None:
+    """Walk the chain at `angles` as LegKinematics._walk does: each joint's position and axis
+    (into `jp`, `jw`, n x 3), the middle of each link (`centres`) and the foot (`foot`), in
+    the body frame. `mount` rows are the leg frame's axes."""
+    x0, x1, x2 = mount[0, 0], mount[0, 1], mount[0, 2]
+    y0, y1, y2 = mount[1, 0], mount[1, 1], mount[1, 2]
+    z0, z1, z2 = mount[2, 0], mount[2, 1], mount[2, 2]
+    px, py, pz = hip[0], hip[1], hip[2]
+    for i in range(angles.shape[0]):
+        a = angles[i] + offsets[i]
+        c, s = math.cos(a), math.sin(a)
+        axis = axes[i]
+        if axis == 2:  # yaw about z: x' = c x + s y, y' = c y - s x
+            nx0, nx1, nx2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2
+            y0, y1, y2 = c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
+            x0, x1, x2 = nx0, nx1, nx2
+            w0, w1, w2 = z0, z1, z2
+        elif axis == 1:  # pitch about y: x' = c x - s z, z' = s x + c z
+            nx0, nx1, nx2 = c * x0 - s * z0, c * x1 - s * z1, c * x2 - s * z2
+            z0, z1, z2 = s * x0 + c * z0, s * x1 + c * z1, s * x2 + c * z2
+            x0, x1, x2 = nx0, nx1, nx2
+            w0, w1, w2 = y0, y1, y2
+        else:  # roll about x: y' = c y + s z, z' = c z - s y
+            ny0, ny1, ny2 = c * y0 + s * z0, c * y1 + s * z1, c * y2 + s * z2
+            z0, z1, z2 = c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
+            y0, y1, y2 = ny0, ny1, ny2
+            w0, w1, w2 = x0, x1, x2
+        jp[i, 0], jp[i, 1], jp[i, 2] = px, py, pz
+        jw[i, 0], jw[i, 1], jw[i, 2] = w0, w1, w2
+        h = 0.5 * links[i]
+        centres[i, 0], centres[i, 1], centres[i, 2] = px + h * x0, py + h * x1, pz + h * x2
+        link = links[i]
+        px, py, pz = px + link * x0, py + link * x1, pz + link * x2
+    foot[0], foot[1], foot[2] = px, py, pz
+
+
+@numba.njit(cache=True, nogil=True)
 def walk(
     angles: np.ndarray,
     axes: np.ndarray,
@@ -45,38 +93,11 @@ def walk(
     jac: np.ndarray,
 ) -> None:
     """Foot position (into `foot`, 3) and Jacobian (into `jac`, 3 x n) of the chain at `angles`,
-    as LegKinematics._walk computes them. `mount` rows are the leg frame's axes."""
+    as LegKinematics._walk computes them."""
     n = angles.shape[0]
-    x0, x1, x2 = mount[0, 0], mount[0, 1], mount[0, 2]
-    y0, y1, y2 = mount[1, 0], mount[1, 1], mount[1, 2]
-    z0, z1, z2 = mount[2, 0], mount[2, 1], mount[2, 2]
-    px, py, pz = hip[0], hip[1], hip[2]
-    jp = np.empty((n, 3))
-    jw = np.empty((n, 3))
-    for i in range(n):
-        a = angles[i] + offsets[i]
-        c, s = math.cos(a), math.sin(a)
-        axis = axes[i]
-        if axis == 2:
-            nx0, nx1, nx2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2
-            y0, y1, y2 = c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
-            x0, x1, x2 = nx0, nx1, nx2
-            w0, w1, w2 = z0, z1, z2
-        elif axis == 1:
-            nx0, nx1, nx2 = c * x0 - s * z0, c * x1 - s * z1, c * x2 - s * z2
-            z0, z1, z2 = s * x0 + c * z0, s * x1 + c * z1, s * x2 + c * z2
-            x0, x1, x2 = nx0, nx1, nx2
-            w0, w1, w2 = y0, y1, y2
-        else:
-            ny0, ny1, ny2 = c * y0 + s * z0, c * y1 + s * z1, c * y2 + s * z2
-            z0, z1, z2 = c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
-            y0, y1, y2 = ny0, ny1, ny2
-            w0, w1, w2 = x0, x1, x2
-        jp[i, 0], jp[i, 1], jp[i, 2] = px, py, pz
-        jw[i, 0], jw[i, 1], jw[i, 2] = w0, w1, w2
-        link = links[i]
-        px, py, pz = px + link * x0, py + link * x1, pz + link * x2
-    foot[0], foot[1], foot[2] = px, py, pz
+    jp, jw, centres = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    _frames(angles, axes, offsets, links, mount, hip, jp, jw, centres, foot)
+    px, py, pz = foot[0], foot[1], foot[2]
     for i in range(n):
         rx, ry, rz = px - jp[i, 0], py - jp[i, 1], pz - jp[i, 2]
         w0, w1, w2 = jw[i, 0], jw[i, 1], jw[i, 2]
@@ -266,38 +287,9 @@ def _gravity_torques(
 ) -> None:
     """LegKinematics.gravity_torques, into `tau`."""
     n = angles.shape[0]
-    x0, x1, x2 = mount[0, 0], mount[0, 1], mount[0, 2]
-    y0, y1, y2 = mount[1, 0], mount[1, 1], mount[1, 2]
-    z0, z1, z2 = mount[2, 0], mount[2, 1], mount[2, 2]
-    px, py, pz = hip[0], hip[1], hip[2]
-    jp = np.empty((n, 3))
-    jw = np.empty((n, 3))
-    cen = np.empty((n, 3))
-    for i in range(n):
-        a = angles[i] + offsets[i]
-        c, s = math.cos(a), math.sin(a)
-        axis = axes[i]
-        if axis == 2:
-            nx0, nx1, nx2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2
-            y0, y1, y2 = c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
-            x0, x1, x2 = nx0, nx1, nx2
-            w0, w1, w2 = z0, z1, z2
-        elif axis == 1:
-            nx0, nx1, nx2 = c * x0 - s * z0, c * x1 - s * z1, c * x2 - s * z2
-            z0, z1, z2 = s * x0 + c * z0, s * x1 + c * z1, s * x2 + c * z2
-            x0, x1, x2 = nx0, nx1, nx2
-            w0, w1, w2 = y0, y1, y2
-        else:
-            ny0, ny1, ny2 = c * y0 + s * z0, c * y1 + s * z1, c * y2 + s * z2
-            z0, z1, z2 = c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
-            y0, y1, y2 = ny0, ny1, ny2
-            w0, w1, w2 = x0, x1, x2
-        jp[i, 0], jp[i, 1], jp[i, 2] = px, py, pz
-        jw[i, 0], jw[i, 1], jw[i, 2] = w0, w1, w2
-        h = 0.5 * links[i]
-        cen[i, 0], cen[i, 1], cen[i, 2] = px + h * x0, py + h * x1, pz + h * x2
-        link = links[i]
-        px, py, pz = px + link * x0, py + link * x1, pz + link * x2
+    jp, jw, cen = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    foot = np.empty(3)
+    _frames(angles, axes, offsets, links, mount, hip, jp, jw, cen, foot)
     gx, gy, gz = g[0], g[1], g[2]
     m_sum = mx = my = mz = 0.0
     for i in range(n - 1, -1, -1):
