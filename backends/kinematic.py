@@ -27,7 +27,7 @@ from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
 from bt_probe.robot.backend import BackendOption, Capability, CollapseEvent, Sensing, Truth
-from bt_probe.walk.force_model import equilibrium_loads, first_guess
+from bt_probe.walk.force_model import equilibrium_loads
 from bt_probe.walk.geometry import HULL_REL_TOL
 
 #: A foot held within this distance of the surface level is standing there (m).
@@ -221,7 +221,9 @@ def _spring_equilibrium(
     solid: np.ndarray,
     weight: float,
 ) -> np.ndarray:
-    """Loads f_i = k_i max(0, depth_i + a + b x_i + c y_i) on solid ground balancing the weight.
+    """Loads f_i = k_i max(0, depth_i + a + b x_i + c y_i) on solid ground balancing the weight,
+    by the general solver: for the periods where `kinematic_contact.spring_split`'s first
+    guess does not hold.
 
     The plane (a, b, c) is how far the rigid body sinks on its legs at each foot; a foot
     touches when that sink reaches it (depth < 0 is a foot held above the surface).
@@ -231,11 +233,7 @@ def _spring_equilibrium(
     if idx.size == 0:
         return loads
     cx, cy = com.tolist()
-    target = (weight * 1.0, weight * cx, weight * cy)
-    quick = first_guess(xy[idx, 0], xy[idx, 1], k[idx], depth[idx], target)
-    if quick is not None:
-        loads[idx] = quick
-        return loads
+    target = np.array([weight * 1.0, weight * cx, weight * cy])
     rows = np.vstack([np.ones(idx.size), xy[idx, 0], xy[idx, 1]])
-    loads[idx], _ = equilibrium_loads(rows, np.array(target), k[idx], depth[idx])
+    loads[idx], _ = equilibrium_loads(rows, target, k[idx], depth[idx])
     return loads

@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from bt_probe.model import kinematics as _settings
+from bt_probe.model.sym3_kernel import solve_sym3
 
 # The solver settings, read once: numba takes globals as compile-time constants.
 DAMPING = _settings._DAMPING
@@ -150,6 +151,7 @@ def dls(
     stall = int(state[3])
     lam2 = DAMPING * DAMPING
     moved = np.empty(n)
+    y = np.empty(3)
     while True:
         walk(angles, axes, offsets, links, mount, hip, foot, jac)
         ex, ey, ez = tx - foot[0], ty - foot[1], tz - foot[2]
@@ -173,12 +175,11 @@ def dls(
         d, f = _dot(j1, j1) + lam2, _dot(j1, j2)
         g = _dot(j2, j2) + lam2
         r0, r1, r2 = ex - _dot(j0, pull), ey - _dot(j1, pull), ez - _dot(j2, pull)
-        c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
-        c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
-        det = a * c00 + b * c01 + c * c02
-        y0 = (c00 * r0 + c01 * r1 + c02 * r2) / det
-        y1 = (c01 * r0 + c11 * r1 + c12 * r2) / det
-        y2 = (c02 * r0 + c12 * r1 + c22 * r2) / det
+        # J J^T + lambda^2 I is positive definite: its determinant is at least lambda^6
+        if not solve_sym3(a, b, c, d, f, g, r0, r1, r2, 0.0, y):
+            state[2], state[3] = best_err, stall
+            return STALLED
+        y0, y1, y2 = y[0], y[1], y[2]
         outside = False
         for i in range(n):
             dq[i] = j0[i] * y0 + j1[i] * y1 + j2[i] * y2 + pull[i]
@@ -345,15 +346,8 @@ def sense_all(
         d, f = _dot(j1, j1), _dot(j1, j2)
         g = _dot(j2, j2)
         r0, r1, r2 = _dot(j0, tau), _dot(j1, tau), _dot(j2, tau)
-        c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d
-        c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
-        det = a * c00 + b * c01 + c * c02
-        if not abs(det) > 1e-12 * max(a * d * g, 1e-300):
-            singular[i] = True
-            continue
-        forces[i, 0] = (c00 * r0 + c01 * r1 + c02 * r2) / det
-        forces[i, 1] = (c01 * r0 + c11 * r1 + c12 * r2) / det
-        forces[i, 2] = (c02 * r0 + c12 * r1 + c22 * r2) / det
+        tiny = 1e-12 * max(a * d * g, 1e-300)
+        singular[i] = not solve_sym3(a, b, c, d, f, g, r0, r1, r2, tiny, forces[i])
     return singular
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from bt_probe.model.sym3_kernel import solve_sym3
+
 
 @numba.njit(cache=True, nogil=True)
 def plane(
@@ -41,17 +43,8 @@ def plane(
         r0 += kd
         r1 += kd * x
         r2 += kd * y
-    a, b, c, d_, f, g = s, sx, sy, sxx, sxy, syy
-    q0, q1, q2 = t0 - r0, t1 - r1, t2 - r2
-    c00, c01, c02 = d_ * g - f * f, c * f - b * g, b * f - c * d_
-    c11, c12, c22 = a * g - c * c, b * c - a * f, a * d_ - b * b
-    det = a * c00 + b * c01 + c * c02
-    if not abs(det) > 1e-14 * abs(a * d_ * g) or det != det:
-        return False
-    out[0] = (c00 * q0 + c01 * q1 + c02 * q2) / det
-    out[1] = (c01 * q0 + c11 * q1 + c12 * q2) / det
-    out[2] = (c02 * q0 + c12 * q1 + c22 * q2) / det
-    return True
+    tiny = 1e-14 * abs(s * sxx * syy)
+    return solve_sym3(s, sx, sy, sxx, sxy, syy, t0 - r0, t1 - r1, t2 - r2, tiny, out)
 
 
 @numba.njit(cache=True, nogil=True)
