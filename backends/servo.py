@@ -263,7 +263,6 @@ class ServoBackend:
         self._watchdog_units = 0  # what Bus Watchdog must read (0: not armed)
         self._walk_watchdog_units = round(watchdog / WATCHDOG_UNIT_S)
         self._cycle_id = 0  # every bus cycle, bring-up included
-        self._clock_cycle_id = -1  # the bus cycle that last updated the clock
         self._clock_wall = time.perf_counter()
 
     # -- the Backend protocol -----------------------------------------------------------------
@@ -588,7 +587,6 @@ class ServoBackend:
             return
         self.clock.update(reading.tick)
         self._clock_wall = time.perf_counter()
-        self._clock_cycle_id = self._cycle_id
         if self._walking and self.clock.stalled >= TICK_STALL_CYCLES:
             raise self._fault(
                 self._by_id[self.ids[0]],
@@ -620,13 +618,12 @@ class ServoBackend:
                     )
 
     def _fault(self, j: ServoJoint | None, text: str) -> BackendFault:
-        """A BackendFault for `j` (None: the bus), stamped with the clock and the cycle."""
+        """A BackendFault for `j` (None: the bus), stamped with the cycle and the moment it
+        was found on the servo clock: the last tick read plus the wall time since, because
+        a fault found after a retry or a read alone comes well after the cycle's tick."""
         t = None
         if self.clock.started:
-            t = self.clock.time
-            if self._clock_cycle_id != self._cycle_id:
-                # the clock servo did not answer in this cycle: add the wall time since
-                t += max(0.0, time.perf_counter() - self._clock_wall)
+            t = self.clock.time + max(0.0, time.perf_counter() - self._clock_wall)
         fault = BackendFault(
             text,
             servo_id=None if j is None else j.servo_id,

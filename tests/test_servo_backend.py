@@ -99,7 +99,9 @@ def assert_found_promptly(backend: ServoBackend, within: int = 2) -> float:
     assert backend.clock.zero_tick is not None
     onset = FAULT_T - backend.clock.zero_tick / 1000.0
     assert onset > 0.1, f"the fault came {onset:.2f} s into the walk: bring-up was too slow"
-    assert fault.time is not None and fault.time >= onset - 0.002
+    # the stamp is the clock servo's tick (ms) plus the wall time since its reply came in,
+    # so it may read early by the ms quantisation and the rest of that read: 2 ms
+    assert fault.time is not None and fault.time >= onset - 0.002 - 1e-9
     after = [c for c, t, _ in backend.history if t >= onset]
     assert len(after) <= within - 1, f"found {len(after) + 1} cycles after the onset"
     return onset
