@@ -246,8 +246,12 @@ def _predicted_quick(
 def force_gradients(com: np.ndarray, feet_xy: np.ndarray, weight: float) -> np.ndarray:
     """d f_i / d com (n x 2) for the set of feet loaded at `com`; unloaded feet get zeros."""
     feet = np.asarray(feet_xy, dtype=float)
-    f = predicted_forces(com, feet, weight)
-    loaded = f > 1e-9
+    return loaded_gradients(feet, predicted_forces(com, feet, weight) > 1e-9, weight)
+
+
+def loaded_gradients(feet: np.ndarray, loaded: np.ndarray, weight: float) -> np.ndarray:
+    """d f_i / d com (n x 2) while exactly the `loaded` feet carry load (zeros for the rest):
+    constant for a set of loaded feet, which is why posing keeps one per set."""
     grads = np.zeros((feet.shape[0], 2))
     if loaded.sum() >= 1:
         M = np.linalg.pinv(_equilibrium_rows(feet[loaded]), rcond=1e-10)

@@ -19,21 +19,19 @@ The potentials shape the path; a guard makes the safety property hold by constru
 is taken only if, for every constraint (CoM margin inside the SP, each foot's predicted load
 under its reduced limit, each workspace disc), the new point satisfies it or is no worse than
 the present one. A rejected step is halved until it passes or becomes negligible (stall).
+
+The iteration itself is compiled (`posing_kernel`); this module holds its inputs and results.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from bt_probe.walk.force_model import force_gradients, predicted_forces
+from bt_probe.walk.force_model import loaded_gradients, predicted_forces
 from bt_probe.walk.geometry import convex_hull
-
-#: Iterations without getting closer to the goal before posing gives up (stalled).
-_PATIENCE = 50
-#: Steps shorter than this (m) make no useful progress.
-_MIN_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -91,150 +89,128 @@ class PosingPath:
         return self.points[-1]
 
 
-@dataclass(frozen=True)
-class _Edges:
-    normals: np.ndarray  # inward unit normals (m x 2)
-    offsets: np.ndarray  # n . c - offset = inward distance
-
-    @classmethod
-    def of(cls, feet_xy: np.ndarray) -> _Edges:
-        hull = convex_hull(feet_xy)
-        if len(hull) < 3:
-            return cls(np.zeros((0, 2)), np.zeros(0))
-        d = np.roll(hull, -1, axis=0) - hull
-        normals = np.column_stack([-d[:, 1], d[:, 0]])
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        return cls(normals, np.einsum("ij,ij->i", normals, hull))
-
-    def distances(self, c: np.ndarray) -> np.ndarray:
-        return self.normals @ c - self.offsets
-
-    def margin(self, c: np.ndarray) -> float:
-        return float(self.distances(c).min()) if len(self.offsets) else -np.inf
+_REASONS = {0: "reached", 1: "stalled", 2: "max_iter"}
 
 
-class _Loads:
-    """Predicted loads at CoM positions for one `PosingLimits`, each position's computed once
-    (a posing path asks for the same points again and again: its gradient, its constraint
-    checks and its segment checks all start from the present point)."""
-
-    def __init__(self, lim: PosingLimits) -> None:
-        self.lim = lim
-        self.both = lim.with_standing()
-        self._support: dict[bytes, np.ndarray] = {}
-        self._all: dict[bytes, np.ndarray] = {}
-        self._gradients: dict[bytes, np.ndarray] = {}
-
-    def support(self, c: np.ndarray) -> np.ndarray:
-        key = c.tobytes()
-        if key not in self._support:
-            self._support[key] = predicted_forces(c, self.lim.feet_xy, self.lim.weight)
-        return self._support[key]
-
-    def with_standing(self, c: np.ndarray) -> np.ndarray:
-        assert self.both is not None
-        key = c.tobytes()
-        if key not in self._all:
-            self._all[key] = predicted_forces(c, self.both[0], self.lim.weight)
-        return self._all[key]
-
-    def gradients(self, c: np.ndarray) -> np.ndarray:
-        key = c.tobytes()
-        if key not in self._gradients:
-            self._gradients[key] = force_gradients(c, self.lim.feet_xy, self.lim.weight)
-        return self._gradients[key]
+def _edges(feet_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The support polygon's inward unit edge normals (m x 2) and offsets: n . c - offset is
+    the inward distance of c from an edge."""
+    hull = convex_hull(feet_xy)
+    if len(hull) < 3:
+        return np.zeros((0, 2)), np.zeros(0)
+    d = np.roll(hull, -1, axis=0) - hull
+    normals = np.column_stack([-d[:, 1], d[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return normals, np.einsum("ij,ij->i", normals, hull)
 
 
-def _violations(
-    c: np.ndarray, lim: PosingLimits, edges: _Edges, loads: _Loads | None = None
-) -> np.ndarray:
-    """How far each constraint is violated at c (<= 0 means satisfied), in N or m."""
-    loads = loads or _Loads(lim)
-    margin_v = lim.min_margin - edges.margin(c)
-    with np.errstate(invalid="ignore"):
-        force_v = np.where(np.isfinite(lim.limits), loads.support(c) - lim.effective_limits, -1.0)
-    disc_v = np.linalg.norm(lim.centres - c, axis=1) - lim.radii if len(lim.radii) else []
-    parts = [[margin_v], force_v, disc_v]
-    if loads.both is not None:
-        limits = loads.both[1]
-        with np.errstate(invalid="ignore"):
-            parts.append(np.where(np.isfinite(limits), loads.with_standing(c) - limits, -1.0))
-    return np.concatenate(parts)
+def _problem(lim: PosingLimits, gains: PosingGains) -> Any:
+    """The kernel's flat form of one posing problem."""
+    from bt_probe.walk import posing_kernel  # numba loads on first use, not on import
 
+    def flat(a: np.ndarray | None, cols: int = 0) -> np.ndarray:
+        shape = (0, cols) if cols else (0,)
+        return np.ascontiguousarray(np.zeros(shape) if a is None else a, dtype=float)
 
-def _loaded_sets(c: np.ndarray, loads: _Loads) -> tuple[bytes, bytes]:
-    """Which feet carry load at c, with and without the still-standing feet."""
-    a = loads.support(c) > 0.0
-    b = loads.with_standing(c) > 0.0 if loads.both is not None else a
-    return a.tobytes(), b.tobytes()
-
-
-def _segment_safe(
-    a: np.ndarray,
-    b: np.ndarray,
-    va: np.ndarray,
-    vb: np.ndarray,
-    lim: PosingLimits,
-    edges: _Edges,
-    loads: _Loads,
-    depth: int = 0,
-) -> bool:
-    """Whether the whole straight segment a-b keeps every constraint satisfied or no worse.
-
-    The margin and the discs are convex, so their ends decide. Loads are linear in the CoM
-    while the same feet stay loaded; where a foot unloads part-way the load of another can
-    peak inside the segment, so such a segment is split until each piece keeps its set.
-    """
-    if _loaded_sets(a, loads) == _loaded_sets(b, loads) or depth >= 12:
-        return True
-    mid = 0.5 * (a + b)
-    vm = _violations(mid, lim, edges, loads)
-    bound = np.maximum(va, vb)
-    if not np.all((vm <= 1e-12) | (vm <= bound + 1e-12)):
-        return False
-    return _segment_safe(a, mid, va, vm, lim, edges, loads, depth + 1) and _segment_safe(
-        mid, b, vm, vb, lim, edges, loads, depth + 1
+    feet = flat(lim.feet_xy, 2)
+    both = lim.with_standing()
+    both_feet, both_eff = (np.zeros((0, 2)), np.zeros(0)) if both is None else both
+    normals, offsets = _edges(feet)
+    centres = flat(lim.centres, 2).reshape(-1, 2)
+    return posing_kernel.Problem(
+        xs=np.ascontiguousarray(feet[:, 0]),
+        ys=np.ascontiguousarray(feet[:, 1]),
+        feet=feet,
+        finite=np.isfinite(np.asarray(lim.limits, dtype=float)),
+        eff=flat(lim.effective_limits),
+        weight=float(lim.weight),
+        disc_x=np.ascontiguousarray(centres[:, 0]),
+        disc_y=np.ascontiguousarray(centres[:, 1]),
+        radii=flat(lim.radii),
+        min_margin=float(lim.min_margin),
+        has_both=both is not None,
+        both_xs=np.ascontiguousarray(both_feet[:, 0], dtype=float),
+        both_ys=np.ascontiguousarray(both_feet[:, 1], dtype=float),
+        both_feet=np.ascontiguousarray(both_feet, dtype=float),
+        both_finite=np.isfinite(both_eff),
+        both_eff=np.ascontiguousarray(both_eff, dtype=float),
+        edge_nx=np.ascontiguousarray(normals[:, 0]),
+        edge_ny=np.ascontiguousarray(normals[:, 1]),
+        edge_off=np.ascontiguousarray(offsets),
+        polygon=float(gains.polygon),
+        polygon_range=float(gains.polygon_range),
+        force=float(gains.force),
+        force_range=float(gains.force_range),
+        foottip=float(gains.foottip),
+        foottip_onset=float(gains.foottip_onset),
     )
+
+
+class _Answers:
+    """The kernel's memo for one problem, and Python's answers to what the kernel asks."""
+
+    def __init__(self, p: Any, lim: PosingLimits) -> None:
+        from bt_probe.walk import posing_kernel
+
+        self.kernel = posing_kernel
+        self.p, self.lim = p, lim
+        n, nb = len(p.xs), len(p.both_xs) if p.has_both else 0
+        self.memo = posing_kernel.Memo(
+            grad_sets=np.zeros((4, n), dtype=bool),
+            grad_vals=np.zeros((4, n, 2)),
+            load_keys=np.zeros((4, 3)),
+            load_vals=np.zeros((4, max(n, nb))),
+            counts=np.zeros(2, dtype=np.int64),
+            asked=np.zeros(3),
+            asked_set=np.zeros(n, dtype=bool),
+        )
+
+    def answer(self, code: int) -> None:
+        """Add to the memo what the kernel stopped for (NEED_LOADS or NEED_GRADIENTS)."""
+        p = self.p
+        if code == self.kernel.NEED_GRADIENTS:
+            row = self._row(0, ("grad_sets", "grad_vals"))
+            m = self.memo
+            m.grad_sets[row] = m.asked_set
+            m.grad_vals[row] = loaded_gradients(p.feet, m.asked_set.copy(), p.weight)
+        else:
+            row = self._row(1, ("load_keys", "load_vals"))
+            m = self.memo
+            which, cx, cy = m.asked.tolist()
+            feet = p.feet if which == 0.0 else p.both_feet
+            m.load_keys[row] = m.asked
+            m.load_vals[row, : len(feet)] = predicted_forces(np.array([cx, cy]), feet, p.weight)
+
+    def _row(self, kind: int, names: tuple[str, str]) -> int:
+        """The next free row of a table, the table doubled first when full."""
+        m = self.memo
+        row = int(m.counts[kind])
+        if row == len(getattr(m, names[0])):
+            grown = {
+                k: np.concatenate([getattr(m, k), np.zeros_like(getattr(m, k))]) for k in names
+            }
+            self.memo = m = m._replace(**grown)
+        m.counts[kind] += 1
+        return row
+
+
+def violations(c: np.ndarray, lim: PosingLimits) -> np.ndarray:
+    """How far each constraint is violated at c (<= 0 means satisfied), in N or m: the CoM
+    margin, each support foot's load, each workspace disc, then each load with the
+    still-standing feet."""
+    answers = _Answers(_problem(lim, PosingGains()), lim)
+    p, kernel = answers.p, answers.kernel
+    c = np.asarray(c, dtype=float)
+    out = np.empty(kernel.violation_count(p))
+    sup, both = np.empty(len(p.xs)), np.empty(len(p.both_xs) if p.has_both else 0)
+    while not kernel.violations(p, float(c[0]), float(c[1]), answers.memo, out, sup, both):
+        answers.answer(kernel.NEED_LOADS)
+    return out
 
 
 def is_safe(c: np.ndarray, lim: PosingLimits, tol: float = 1e-9) -> bool:
     """Whether a CoM position satisfies every posing constraint."""
-    return bool(np.all(_violations(np.asarray(c, float), lim, _Edges.of(lim.feet_xy)) <= tol))
-
-
-def gradient(
-    c: np.ndarray,
-    goal: np.ndarray,
-    lim: PosingLimits,
-    gains: PosingGains,
-    edges: _Edges,
-    memo: _Loads | None = None,
-) -> np.ndarray:
-    """Phi at c: the sum of the four potentials' negative gradients."""
-    memo = memo or _Loads(lim)
-    phi = goal - c
-    if len(edges.offsets):
-        push = np.maximum(0.0, gains.polygon_range + lim.min_margin - edges.distances(c))
-        phi = phi + gains.polygon * (push[:, None] * edges.normals).sum(axis=0)
-    limited = np.isfinite(lim.limits)
-    if limited.any():
-        loads = memo.support(c)
-        grads = memo.gradients(c)
-        eff = lim.effective_limits
-        for i in np.flatnonzero(limited):
-            g = grads[i]
-            gn = float(np.linalg.norm(g))
-            if gn > 1e-12:
-                d = (eff[i] - loads[i]) / gn
-                phi = phi - gains.force * max(0.0, gains.force_range - d) * g / gn
-            frac = loads[i] / eff[i] if eff[i] > 0 else np.inf
-            if frac > gains.foottip_onset:
-                away = c - lim.feet_xy[i]
-                dist = float(np.linalg.norm(away))
-                if dist > 1e-9:
-                    level = min(1.0, (frac - gains.foottip_onset) / (1.0 - gains.foottip_onset))
-                    phi = phi + gains.foottip * level * away / dist
-    return phi
+    return bool(np.all(violations(c, lim) <= tol))
 
 
 def pose_path(
@@ -251,46 +227,16 @@ def pose_path(
     Stops when the goal is within `tol`, or when no safe step makes progress (the goal lies
     beyond a constraint: the path ends as close as is safe).
     """
-    gains = gains or PosingGains()
-    edges = _Edges.of(lim.feet_xy)
-    memo = _Loads(lim)
-    c = np.asarray(start, dtype=float).copy()
-    goal = np.asarray(goal, dtype=float)
-    points = [c.copy()]
-    viol = _violations(c, lim, edges, memo)
-    k = step
-    previous = np.zeros(2)
-    best, since_best = float(np.linalg.norm(goal - c)), 0
-    for _ in range(max_iter):
-        distance = float(np.linalg.norm(goal - c))
-        if distance <= tol:
-            return PosingPath(np.array(points), True, "reached")
-        if distance < best - 1e-6:
-            best, since_best = distance, 0
-        else:
-            since_best += 1
-            if since_best > _PATIENCE:
-                return PosingPath(np.array(points), False, "stalled")
-        phi = gradient(c, goal, lim, gains, edges, memo)
-        norm = float(np.linalg.norm(phi))
-        s = phi * (k / norm) if norm > k else phi
-        if s @ previous < 0.0:
-            # Attraction and a repulsion fighting across a wall: shrink K instead of zigzagging.
-            k *= 0.5
-            s *= 0.5
-        accepted = False
-        for _halving in range(12):
-            if np.linalg.norm(s) < _MIN_STEP:
-                break
-            cand = c + s
-            cand_viol = _violations(cand, lim, edges, memo)
-            ok = np.all((cand_viol <= 1e-12) | (cand_viol <= viol + 1e-12))
-            if ok and _segment_safe(c, cand, viol, cand_viol, lim, edges, memo):
-                accepted = True
-                break
-            s = s * 0.5
-        if not accepted:
-            return PosingPath(np.array(points), False, "stalled")
-        c, viol, previous = cand, cand_viol, s
-        points.append(c.copy())
-    return PosingPath(np.array(points), False, "max_iter")
+    answers = _Answers(_problem(lim, gains or PosingGains()), lim)
+    p, kernel = answers.p, answers.kernel
+    s = np.asarray(start, dtype=float)
+    g = np.asarray(goal, dtype=float)
+    args = (float(s[0]), float(s[1]), float(g[0]), float(g[1]), float(step), float(tol))
+    points = np.empty((max_iter + 1, 2))
+    nv = kernel.violation_count(p)
+    while True:
+        count, code = kernel.pose_path(p, answers.memo, *args, int(max_iter), nv, points)
+        if code not in (kernel.NEED_LOADS, kernel.NEED_GRADIENTS):
+            break
+        answers.answer(code)
+    return PosingPath(points[:count].copy(), code == kernel.REACHED, _REASONS[code])
