@@ -8,7 +8,7 @@ Run from the repository root: `python bench/bench_tree.py` -> bench/results/tree
    kinematic robot, timing `tree.tick()` alone. The baseline is a plain py_trees tree of the
    same shape (py_trees' own Sequence/Selector/decorators, PassThrough for each SubTree) whose
    leaves replay, tick by tick, the statuses the walk's leaves returned, so both trees take
-   the same paths; it is ticked the same number of times in the same process. The ratio is
+   the same paths; it is ticked right after each walk tick, in the same process. The ratio is
    what the walk's tree costs over bare py_trees: the BT.CPP-semantics nodes, the ports, and
    the behaviours' own work each tick (posing paths, probe bookkeeping; IK is not in it).
 Benches never assert times.
@@ -78,37 +78,37 @@ def mirror(node: Behaviour, leaves: dict[int, list[str]], clock: list[int]) -> B
 
 def tick_costs() -> dict[str, float]:
     """Every tick of one walk, after a warm-up walk in the same process: what is loaded once
-    (the SVM model, compiled kernels from their cache) is not a tick's cost."""
+    (the SVM model, compiled kernels from their cache) is not a tick's cost. Each walk tick is
+    followed at once by the plain tree's tick of the same index, so that both see the same
+    machine: timed in two loops one after the other, the plain tree's mean alone moved by
+    a factor of two between runs on the loaded 2-core dev machine."""
     spec = RunSpec(tree="probe_walk", testbed="experiment-a")
     run(spec, progress=False)
     walk = prepare(spec)
     tree, robot = walk.tree, walk.robot
     nodes = list(tree.root.iterate())
-    leaf_ids = [id(n) for n in nodes if not n.children]
-    record: dict[int, list[str]] = {i: [] for i in leaf_ids}
-    walk_ns = []
+    leaves = [n for n in nodes if not n.children]
+    record: dict[int, list[str]] = {id(n): [] for n in leaves}
+    step = [0]
+    plain = py_trees.trees.BehaviourTree(mirror(tree.root, record, step))
+    plain.setup()
+    walk_ns, plain_ns = [], []
     clock = time.perf_counter_ns
     while True:
         t0 = clock()
         tree.tick()
         walk_ns.append(clock() - t0)
-        for n in nodes:
-            if not n.children:
-                record[id(n)].append(LETTER[n.status])
+        for n in leaves:
+            record[id(n)].append(LETTER[n.status])
+        step[0] = len(walk_ns) - 1
+        t0 = clock()
+        plain.tick()
+        plain_ns.append(clock() - t0)
         robot.apply()
         robot.step()
         if tree.root.status != Status.RUNNING or robot.time > 1200:
             break
     ticks = len(walk_ns)
-    step = [0]
-    plain = py_trees.trees.BehaviourTree(mirror(tree.root, record, step))
-    plain.setup()
-    plain_ns = []
-    for k in range(ticks):
-        step[0] = k
-        t0 = clock()
-        plain.tick()
-        plain_ns.append(clock() - t0)
     walk_us, plain_us = np.array(walk_ns) / 1e3, np.array(plain_ns) / 1e3
     return {
         "ticks": ticks,

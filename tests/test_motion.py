@@ -52,3 +52,33 @@ def test_at_follows_the_path_and_stops_at_its_end() -> None:
     np.testing.assert_allclose(halfway, [0.05, 0.0, 0.03], atol=1e-12)
     heights = [move.at(t)[2] for t in np.linspace(0.0, move.duration, 50)]
     assert min(heights) >= 0.0 and max(heights) <= 0.03 + 1e-12
+
+
+def numpy_at(move: PolylineMove, t: float) -> np.ndarray:
+    """`at` as it was written in numpy (bt_probe fbef6b0), the oracle for the float version."""
+    if move.done(t):
+        return move.points[-1].copy()
+    u = max(t, 0.0) / move.duration
+    s = move.length * (u * u * (3.0 - 2.0 * u))
+    i = int(np.searchsorted(move.cumulative, s, side="right")) - 1
+    i = min(max(i, 0), len(move.points) - 2)
+    span = move.cumulative[i + 1] - move.cumulative[i]
+    w = 0.0 if span <= 0 else (s - move.cumulative[i]) / span
+    return move.points[i] + w * (move.points[i + 1] - move.points[i])
+
+
+@given(
+    seed=st.integers(min_value=0, max_value=2**32 - 1),
+    n=st.integers(min_value=1, max_value=6),
+    dim=st.sampled_from([2, 3]),
+    repeat=st.booleans(),
+)
+def test_at_gives_the_numpy_points_to_the_bit(seed: int, n: int, dim: int, repeat: bool) -> None:
+    rng = np.random.default_rng(seed)
+    points = rng.normal(0.0, 0.1, (n, dim))
+    if repeat and n > 2:
+        points[1] = points[0]  # a zero-length segment
+    move = PolylineMove(points, rng.uniform(0.01, 0.2))
+    for t in [0.0, *rng.uniform(0.0, 1.2 * move.duration + 0.05, 12), move.duration]:
+        got, want = move.at(t), numpy_at(move, t)
+        assert got.shape == want.shape and np.array_equal(got, want), (t, got, want)

@@ -6,6 +6,8 @@ every backend; `at(t)` gives the commanded point t seconds after the motion star
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 #: A motion counts as finished this close before its duration (s). Posing paths are whole
@@ -26,6 +28,10 @@ class PolylineMove:
         self.length = float(self.cumulative[-1])
         # A smoothstep profile peaks at 1.5x the mean speed: stretch so the peak is `speed`.
         self.duration = 1.5 * self.length / speed if speed > 0 and self.length > 0 else 0.0
+        # plain floats for `at`, sampled every tick: the same arithmetic, without numpy's
+        # per-call cost on a handful of numbers
+        self._cum: list[float] = self.cumulative.tolist()
+        self._pts: list[list[float]] = pts.tolist()
 
     def at(self, t: float) -> np.ndarray:
         """The point reached t seconds after the start (the end point once done)."""
@@ -33,11 +39,12 @@ class PolylineMove:
             return self.points[-1].copy()
         u = max(t, 0.0) / self.duration
         s = self.length * (u * u * (3.0 - 2.0 * u))
-        i = int(np.searchsorted(self.cumulative, s, side="right")) - 1
-        i = min(max(i, 0), len(self.points) - 2)
-        span = self.cumulative[i + 1] - self.cumulative[i]
-        w = 0.0 if span <= 0 else (s - self.cumulative[i]) / span
-        return self.points[i] + w * (self.points[i + 1] - self.points[i])
+        cum = self._cum
+        i = min(max(bisect.bisect_right(cum, s) - 1, 0), len(cum) - 2)
+        span = cum[i + 1] - cum[i]
+        w = 0.0 if span <= 0 else (s - cum[i]) / span
+        a, b = self._pts[i], self._pts[i + 1]
+        return np.array([ai + w * (bi - ai) for ai, bi in zip(a, b, strict=True)])
 
     def done(self, t: float) -> bool:
         """Whether t seconds after the start is the end (to within `TIME_TOLERANCE`)."""
