@@ -3,7 +3,7 @@ tick, what it writes to the blackboard and the ledger, where it leaves the robot
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import py_trees
@@ -39,6 +39,7 @@ from bt_probe.walk.geometry import (
     support_polygon,
     workspace_circles,
 )
+from bt_probe.walk.records import ProbeRecord
 
 FORWARD = ["BR", "MR", "FR", "BL", "ML", "FL"]
 BACKWARD = ["FR", "MR", "BR", "FL", "ML", "BL"]
@@ -423,12 +424,72 @@ def test_stop_on_second_collapse(ready_to_probe):
     assert_running_then(stop, Status.FAILURE)
     assert_margin_positive_every_tick(stop)
     assert blackboard("outcome") == "stopped"
-    assert "FR" in stop.root.feedback_message
+    assert stop.root.feedback_message == (
+        "FR: the primary foothold collapsed; the alternative foothold collapsed; stopped"
+    )
     assert np.allclose(robot.feet[robot.index("FR")], [*spot, 0.0], atol=1e-4)
     assert robot.stance.all()
     margin = stability_margin_now(robot)
     assert margin is not None and margin > 0.0
     assert robot.backend.truth().fell is None
+
+
+def test_stop_says_what_failed_when_nothing_collapsed(ready_to_probe):
+    """The tree reaches StopOnSecondCollapse on any failure of the two probes: a push that
+    fell short and a point out of reach must not be reported as two collapses."""
+    robot, _, _ = ready_to_probe("experiment-a")
+    probes = blackboard("probes")
+    held = replace(_record("FR", "primary"), outcome="held")
+    probes += [
+        held,
+        _record("FL", "primary"),
+        replace(_record("FR", "primary"), outcome="untested", target_force_n=31.25),
+        replace(_record("FR", "alternative", x=0.845), outcome="unreachable"),
+    ]
+    stop = Ticker(StopOnSecondCollapse(leg="FR"), robot)
+    stop.run(5000)
+    assert_running_then(stop, Status.FAILURE, at_least=1)  # the foot stands: a short return
+    message = stop.root.feedback_message
+    assert message == (
+        "FR: the primary push stopped short of 31.2 N (untested); the alternative probe point "
+        "(0.845, -0.300) was out of reach; stopped"
+    )
+    assert "collapsed" not in message
+    assert blackboard("outcome") == "stopped"
+
+
+def test_stop_reason_reads_only_this_attempt() -> None:
+    """Only the leg's probes since its last foothold that held count; a foothold with no
+    probe (the stance could not be posed for it) says so."""
+    from bt_probe.behaviours.stop_on_second_collapse import stop_reason
+
+    earlier = [_record("FR", "alternative"), replace(_record("FR", "primary"), outcome="held")]
+    assert stop_reason("FR", [*earlier, _record("FR", "primary")]) == (
+        "FR: the primary foothold collapsed; the alternative foothold was not probed; stopped"
+    )
+    assert stop_reason("FL", [*earlier, _record("FR", "primary")]) == (
+        "FL: the primary foothold was not probed; the alternative foothold was not probed; stopped"
+    )
+
+
+def _record(leg: str, foothold: str, x: float = 0.945) -> ProbeRecord:
+    """A collapsed probe record of `leg`'s `foothold` at (x, -0.3)."""
+    return ProbeRecord(
+        leg=leg,
+        foothold=foothold,
+        x=x,
+        y=-0.3,
+        t_start=1.0,
+        t_end=2.0,
+        target_force_n=30.0,
+        features=[],
+        collapsed=True,
+        outcome="collapsed",
+        probability=0.99,
+        detector="svm",
+        com_to_probe_m=0.2,
+        farthest_support_m=0.5,
+    )
 
 
 # --- construction without a robot, setup, ports ----------------------------------------------

@@ -22,7 +22,7 @@ from bt_probe.errors import RunError
 #: What the exit status of a walk says (also printed by `bt-probe --help`).
 EXIT_STATUS = {
     "crossed": 0,
-    "stopped": 1,  # stopped itself safely before the goal (both footholds collapsed)
+    "stopped": 1,  # stopped itself safely before the goal (neither foothold could be stood on)
     "usage": 2,  # bad input or usage: nothing was run
     "fell": 3,
     "timeout": 4,
