@@ -2,9 +2,11 @@
 
 Loads come from a rigid body on compliant legs standing on the testbed's materials: each foot
 in contact is a spring (leg and ground in series) compressed by how far it is commanded below
-the surface plus the body's small settling plane, solved for static equilibrium. Standing
-feet on uniform ground share the load exactly as the core force model predicts; a probing
-foot, commanded below the surface, pushes with the spring force and unloads the others.
+the surface plus the body's small settling plane, solved for static equilibrium about the
+robot's real centre of mass (the body's and every link's mass: reaching legs move it off the
+body origin, which is all the controller's force model assumes). Standing feet on uniform
+ground share the load as that model predicts for the real CoM; a probing foot, commanded
+below the surface, pushes with the spring force and unloads the others.
 
 A collapsible patch gives way, latched, once its foot's load exceeds its strength; from then
 on it bears nothing. A patch that gives way under a standing foot (weight put on it) is a
@@ -96,6 +98,11 @@ class KinematicBackend:
         """Where the feet are now (n x 3, world)."""
         return self.body.to_world(self.leg_set.feet(self.q))
 
+    def com_xy(self) -> np.ndarray:
+        """Where the robot's centre of mass is now (world xy): the legs' masses move it off
+        the body origin, and the ground truth (loads, tipping) follows the real one."""
+        return self.body.to_world(self.leg_set.centre_of_mass(self.q, self.robot.body.mass))[:2]
+
     def _regions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The regions' bounds, stiffness and strength as arrays, for the testbed of now
         (`set_region_material` replaces it)."""
@@ -124,13 +131,14 @@ class KinematicBackend:
             feet, bounds, self.collapsed, region_k, tb.surface.stiffness, tb.length,
             tb.width / 2.0, self.leg_k, region, solid, k,
         )  # fmt: skip
-        cx, cy = self.body.x, self.body.y
+        com = self.com_xy()
+        cx, cy = com.tolist()
         weight = self.robot.weight
         loads = np.empty(n)
         for _ in range(len(tb.regions) + 1):
             if not contact.spring_split(feet, k, solid, cx, cy, weight, loads):
                 xy, depth = feet[:, :2], -feet[:, 2]
-                loads = _spring_equilibrium(self.body.xy, xy, k, depth, solid, weight)
+                loads = _spring_equilibrium(com, xy, k, depth, solid, weight)
             broke = int(contact.first_breaking(loads, region, self.collapsed, strength))
             if broke < 0:
                 break
@@ -156,7 +164,7 @@ class KinematicBackend:
 
         if self.fell is not None:
             return
-        cx, cy = self.body.x, self.body.y
+        cx, cy = self.com_xy().tolist()
         worst = int(
             contact.fall(
                 feet, solid, loads, self._unsupported_for, self.period, cx, cy, STAND_BAND,

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from bt_probe.files.toml_check import Table
@@ -109,3 +110,32 @@ def test_a_swinging_foot_over_a_hole_is_not_the_one_that_fell(stance: bool) -> N
     record["end"][5]["stance"] = stance
     fall = explain_fall({}, record, _testbed())
     assert fall.kind == ("other" if stance else "tipped")
+
+
+def test_kinematic_loads_balance_about_the_real_centre_of_mass() -> None:
+    """Legs reaching forward move the CoM ahead of the body origin; the ideal robot's loads
+    must balance the weight about that CoM (sum f x = W c_x), not about the body origin."""
+    from bt_probe.backends.kinematic import KinematicBackend
+    from bt_probe.model.leg_set import leg_set
+    from bt_probe.model.pose import Pose
+    from bt_probe.model.robot_description import load_robot
+    from bt_probe.walk.gait import initial_stance
+
+    robot = load_robot("hexapod")
+    legs = leg_set(robot)
+    body = Pose(0.6, 0.0, robot.stance.body_height)
+    # every foot 6 cm ahead of its start spot: the whole leg mass leans forward
+    xy = initial_stance(robot, body.xy, body.yaw, robot.gait.default, robot.gait.stance)
+    start = body.to_body(np.column_stack([xy, np.zeros(len(robot.legs))]))
+    q, err = legs.ik(start + np.array([0.06, 0.0, 0.0]), None, tol=1e-9)
+    assert err.max() < 1e-6
+    backend = KinematicBackend(load_testbed("flat"))
+    backend.start(robot, body, q)
+    com = body.to_world(legs.centre_of_mass(q, robot.body.mass))
+    assert com[0] - body.x > 0.005  # the CoM is well ahead of the body origin
+    loads = backend.truth().foot_loads
+    assert loads is not None
+    feet = backend.feet_world()
+    assert loads.sum() == pytest.approx(robot.weight, rel=1e-9)
+    assert float(loads @ feet[:, 0]) / robot.weight == pytest.approx(com[0], abs=1e-9)
+    assert float(loads @ feet[:, 1]) / robot.weight == pytest.approx(com[1], abs=1e-9)

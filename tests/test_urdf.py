@@ -189,3 +189,37 @@ def test_offsets_are_folded_into_the_joint_origins(tmp_path: Path) -> None:
                 physicsClientId=client,
             )[4]
             np.testing.assert_allclose(got, kin.fk(q), atol=1e-6)
+
+
+def test_centre_of_mass_is_pybullets(
+    robot: RobotDescription, fixed_robot: tuple[int, int, dict[str, int]]
+) -> None:
+    """LegSet.centre_of_mass against the mass-weighted link centres PyBullet computes from
+    the URDF, at random joint angles (the body at the origin)."""
+    from bt_probe.model.leg_set import leg_set
+
+    client, rid, index = fixed_robot
+    legs = leg_set(robot)
+    rng = np.random.default_rng(11)
+    links = range(-1, pb.getNumJoints(rid, physicsClientId=client))
+    mass = {k: pb.getDynamicsInfo(rid, k, physicsClientId=client)[0] for k in links}
+    for _ in range(20):
+        q = [k.lower + rng.random(k.n) * (k.upper - k.lower) for k in legs.legs]
+        for leg, qs in zip(robot.legs, q, strict=True):
+            for j, qj in zip(leg.joints, qs, strict=True):
+                pb.resetJointState(
+                    rid, index[joint_name(leg, j)], float(qj), physicsClientId=client
+                )
+        moment = np.zeros(3)
+        for k in links:
+            if k < 0:
+                centre = np.array(pb.getBasePositionAndOrientation(rid, physicsClientId=client)[0])
+            else:
+                state = pb.getLinkState(
+                    rid, k, computeForwardKinematics=True, physicsClientId=client
+                )
+                centre = np.array(state[0])
+            moment += mass[k] * centre
+        np.testing.assert_allclose(
+            legs.centre_of_mass(q, robot.body.mass), moment / robot.mass, atol=1e-9
+        )

@@ -275,6 +275,44 @@ def feet_all(
 
 
 @numba.njit(cache=True, nogil=True)
+def moment_all(
+    Q: np.ndarray,
+    nj: np.ndarray,
+    masses: np.ndarray,
+    axes: np.ndarray,
+    offsets: np.ndarray,
+    links: np.ndarray,
+    mounts: np.ndarray,
+    hips: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The legs' first moment of mass, sum of m_j c_j over every link (kg m, body frame,
+    into `out`, 3), each link's mass at its middle as the URDF and gravity_torques have it."""
+    out[0] = out[1] = out[2] = 0.0
+    foot = np.empty(3)
+    for i in range(Q.shape[0]):
+        n = nj[i]
+        jp, jw, cen = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        _frames(
+            Q[i, :n],
+            axes[i, :n],
+            offsets[i, :n],
+            links[i, :n],
+            mounts[i],
+            hips[i],
+            jp,
+            jw,
+            cen,
+            foot,
+        )
+        for j in range(n):
+            m = masses[i, j]
+            out[0] += m * cen[j, 0]
+            out[1] += m * cen[j, 1]
+            out[2] += m * cen[j, 2]
+
+
+@numba.njit(cache=True, nogil=True)
 def _gravity_torques(
     angles: np.ndarray,
     axes: np.ndarray,

@@ -89,6 +89,15 @@ class LegSet:
         k.feet_all(self._stack(q), self.nj, *self._chain(), feet)
         return feet
 
+    def centre_of_mass(self, q: Sequence[np.ndarray], body_mass: float) -> np.ndarray:
+        """The whole robot's centre of mass (3, body frame): the body's mass at the body
+        origin, each link's at its middle (the URDF's masses, `moment_all`)."""
+        from bt_probe.model import leg_kernels as k
+
+        moment = np.empty(3)
+        k.moment_all(self._stack(q), self.nj, self.masses, *self._chain(), moment)
+        return moment / (body_mass + float(self.masses.sum()))
+
     def sense(
         self, q: Sequence[np.ndarray], tau: Sequence[np.ndarray], gravity_body: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
