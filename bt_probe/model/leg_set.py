@@ -41,6 +41,9 @@ class LegSet:
         self.offsets, self.links = padded("offset"), padded("links")
         self.lower, self.upper, self.rest = padded("lower"), padded("upper"), padded("rest")
         self.gain, self.offset = padded("torque_gain", 1.0), padded("torque_offset")
+        self.effort = np.full((self.n, width), np.inf)  # padding is never over its limit
+        for i, k in enumerate(self.legs):
+            self.effort[i, : k.n] = [j.effort for j in k.leg.joints]
         self.masses = np.zeros((self.n, width))
         for i, k in enumerate(self.legs):
             self.masses[i, : k.n] = k._masses
@@ -88,6 +91,15 @@ class LegSet:
         feet = np.empty((self.n, 3))
         k.feet_all(self._stack(q), self.nj, *self._chain(), feet)
         return feet
+
+    def worst_torques(self, tau: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Per leg, the calibrated joint torque (gain * tau + offset, N·m) of largest magnitude
+        against its joint's effort limit, and that limit: measured `tau` checked for the
+        over-torque alert."""
+        torque = np.abs(self.gain * self._stack(tau) + self.offset)
+        worst = np.argmax(torque / self.effort, axis=1)
+        rows = np.arange(self.n)
+        return torque[rows, worst], self.effort[rows, worst]
 
     def centre_of_mass(self, q: Sequence[np.ndarray], body_mass: float) -> np.ndarray:
         """The whole robot's centre of mass (3, body frame): the body's mass at the body

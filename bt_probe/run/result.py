@@ -13,7 +13,9 @@ OUTCOMES = ("crossed", "stopped", "fell", "timeout", "fault")
 
 @dataclass
 class Alert:
-    """Something the paper watched for: force limit, workspace, over-torque, fall."""
+    """Something the paper watched for: `force_limit` (a stance foot's load over its
+    foothold's limit, N), `workspace` (an IK miss, m), `over_torque` (a joint's calibrated
+    torque at its effort limit, N·m), `fall`; and `fault` (the robot stopped being safe)."""
 
     kind: str
     time_s: float

@@ -91,6 +91,11 @@ def dry_run(spec: RunSpec) -> tuple[bool, str]:
     return bool(survey.ok), str(survey.text())
 
 
+#: A joint is over-torqued from this fraction of its effort limit up: a motor saturates at
+#: its limit (PyBullet's, a servo's), so over-torque shows as a torque held at the limit.
+OVER_TORQUE_AT = 0.99
+
+
 class AlertLog:
     """Alerts raised once when a condition starts, not on every tick it lasts."""
 
@@ -245,6 +250,10 @@ def run(
             lim = limits_by_leg()
             over = robot.stance & (robot.loads > lim)
             alerts.check_legs("force_limit", names, over, t, robot.loads, lim)
+            if robot.sensed is not None:
+                torque, effort = robot.leg_set.worst_torques(robot.sensed.tau)
+                over = torque >= OVER_TORQUE_AT * effort
+                alerts.check_legs("over_torque", names, over, t, torque, effort)
             stance = np.flatnonzero(robot.stance)
             if len(stance) >= 3:
                 margins.append(stability_margin(robot.body.xy, robot.feet[stance, :2]))
