@@ -26,7 +26,7 @@ import numpy as np
 from py_trees.common import Status
 
 from bt_probe.collapse.profile import Decision, Detector, ProbeProfile
-from bt_probe.walk.force_model import max_load
+from bt_probe.walk.force_model import max_load, push_within_limits
 from bt_probe.walk.geometry import favourable_point, support_polygon
 from bt_probe.walk.records import ProbeOutcome, ProbeRecord
 
@@ -102,13 +102,17 @@ def lift_over(w: Walker, index: int, point: np.ndarray) -> Task:
 
 
 def target_force(w: Walker, index: int, target_xy: np.ndarray) -> float:
-    """How hard to push: what the posed CoM lets this leg carry (a fraction of it), capped."""
+    """How hard to push: what the posed CoM lets this leg carry (a fraction of it), capped,
+    and no harder than keeps every other foot within its foothold's limit (less the margin
+    posing keeps free): the push moves weight between the other feet too."""
     r = w.robot
     m = r.desc.motion
     legs = w.support(exclude=[index])
     support_feet = np.vstack([r.feet[legs, :2], target_xy])
     capacity = max_load(r.body.xy, support_feet, r.weight, len(legs))
-    return min(m.probe_force, m.probe_load_fraction * capacity)
+    force = min(m.probe_force, m.probe_load_fraction * capacity)
+    limits = np.append(w.ledger.limits()[legs] * (1.0 - m.force_limit_margin), np.inf)
+    return push_within_limits(r.body.xy, support_feet, r.weight, len(legs), limits, force)
 
 
 def push(

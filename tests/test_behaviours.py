@@ -366,6 +366,38 @@ def test_probe_step_detects_a_collapse(ready_to_probe, testbed):
     assert robot.stance.sum() == robot.n - 1
 
 
+def test_target_force_keeps_the_other_feet_within_their_limits(ready_to_probe):
+    """The push moves weight between the other feet: the foot whose load grows most with it
+    gets a foothold limit halfway, and the target force must stop where that foot reaches
+    its limit less the margin, not where the body would lift."""
+    from bt_probe.behaviours import probing
+    from bt_probe.behaviours.manoeuvres import Walker
+    from bt_probe.walk.force_model import predicted_forces
+
+    robot, ledger, _ = ready_to_probe("experiment-a")
+    w = Walker(robot, ledger)
+    i = robot.index("FR")
+    target = ledger.primary_target("FR", robot.feet_xy())
+    legs = w.support(exclude=[i])
+    feet = np.vstack([robot.feet[legs, :2], target])
+    margin = robot.desc.motion.force_limit_margin
+
+    def others(force: float) -> np.ndarray:
+        return predicted_forces(robot.body.xy, feet, robot.weight, {len(legs): force})[:-1]
+
+    free = probing.target_force(w, i, target)
+    grows = others(free) - others(0.0)
+    j = int(np.argmax(grows))
+    assert grows[j] > 1.0  # some foot takes weight as FR pushes
+    halfway = others(0.0)[j] + 0.5 * grows[j]
+    ledger.footholds[ledger.on[robot.names[legs[j]]]].limit = halfway / (1.0 - margin)
+
+    bound = probing.target_force(w, i, target)
+    assert 0.3 * free < bound < 0.7 * free
+    assert np.all(others(bound) <= ledger.limits()[legs] * (1.0 - margin) + 1e-6)
+    assert others(bound)[j] == pytest.approx(halfway, abs=0.05)
+
+
 def collapsed_and_returned(ready_to_probe, testbed: str):
     """FR's primary probe collapsed and CollapseFallback ran: (rig, fallback ticker)."""
     rig = ready_to_probe(testbed)

@@ -279,6 +279,44 @@ def max_load(com: np.ndarray, feet_xy: np.ndarray, weight: float, index: int) ->
     return float(res.x[index])
 
 
+def push_within_limits(
+    com: np.ndarray,
+    feet_xy: np.ndarray,
+    weight: float,
+    index: int,
+    limits: np.ndarray,
+    upto: float,
+    tol: float = 1e-3,
+) -> float:
+    """The hardest push (N, at most `upto`) foot `index` can make while no other foot's
+    predicted load passes its limit (`limits`, N, one per foot; the pushing foot's is
+    ignored), or grows further if it is past it already.
+
+    The others carry what the push leaves (`predicted_forces` with the push fixed), piecewise
+    linear in the push: scanned in 64 steps, then the first step that breaks a limit is
+    halved down to `tol`.
+    """
+    feet = np.asarray(feet_xy, dtype=float)
+    others = np.arange(feet.shape[0]) != index
+    bound = np.asarray(limits, dtype=float)[others]
+
+    def ok(force: float, ceiling: np.ndarray) -> bool:
+        loads = predicted_forces(com, feet, weight, fixed={index: force})[others]
+        return bool(np.all(loads <= ceiling + 1e-9))
+
+    ceiling = np.maximum(bound, predicted_forces(com, feet, weight, fixed={index: 0.0})[others])
+    good = 0.0
+    for force in np.linspace(0.0, upto, 65)[1:].tolist():
+        if not ok(force, ceiling):
+            bad = force
+            while bad - good > tol:
+                mid = 0.5 * (good + bad)
+                good, bad = (mid, bad) if ok(mid, ceiling) else (good, mid)
+            return good
+        good = force
+    return upto
+
+
 def load_bound(weight: float, distance: float, farthest: float) -> float:
     """The most a foot can carry with the CoM `distance` from it, wherever the CoM is placed.
 
