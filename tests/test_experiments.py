@@ -28,6 +28,7 @@ from bt_probe.run.experiments import a as exp_a
 from bt_probe.run.experiments import b as exp_b
 from bt_probe.run.experiments import c as exp_c
 from bt_probe.run.experiments import common, run_experiment
+from bt_probe.run.result import Alert
 from bt_probe.walk.footholds import FootholdLedger
 from bt_probe.walk.gait import initial_stance
 from bt_probe.walk.records import ProbeRecord
@@ -151,14 +152,19 @@ def test_b_regions_are_the_papers() -> None:
         "II": pytest.approx((s - (d + t), s - d)),
         "III": pytest.approx((0.0, s - (d + t))),
     }
-    ks, whole = exp_b.b_positions(5), exp_b.b_positions(5, margin=0.0)
+    ks = exp_b.b_positions(200, seed=3)
     for name, (lo, hi) in exp_b.region_bounds().items():
-        assert len(ks[name]) == 5
-        # a foot radius clear of both ends: the probe foot never straddles a boundary
-        assert all(lo + FOOT_RADIUS < k < hi - FOOT_RADIUS for k in ks[name])
-        assert ks[name] == sorted(ks[name])
-        assert all(lo < k < hi for k in whole[name])  # never on a boundary
-        assert whole[name][0] < ks[name][0] and whole[name][-1] > ks[name][-1]
+        lo = max(lo, FOOT_RADIUS)  # III starts past the start foot's edge
+        assert len(ks[name]) == 200
+        assert all(lo < k <= hi for k in ks[name])
+        # uniform over the whole interval: both ends' tenths are visited, near the edges too
+        width = hi - lo
+        assert min(ks[name]) < lo + 0.1 * width and max(ks[name]) > hi - 0.1 * width
+        assert abs(np.mean(ks[name]) - (lo + hi) / 2) < 0.1 * width
+    assert exp_b.b_positions(5, seed=3) != exp_b.b_positions(5, seed=4)
+    assert exp_b.b_positions(5, seed=3) == exp_b.b_positions(5, seed=3)
+    # picking regions leaves the others' k where they were
+    assert exp_b.b_positions(5, 3, ("II",)) == {"II": exp_b.b_positions(5, 3)["II"]}
 
 
 def test_b_region_sits_k_ahead_of_the_probing_foot_where_fig7_says() -> None:
@@ -166,7 +172,8 @@ def test_b_region_sits_k_ahead_of_the_probing_foot_where_fig7_says() -> None:
     footholds (the FTL offset behind the probe point) can reach it; III: all of them miss."""
     desc = load_robot("hexapod")
     for region, ks in exp_b.b_positions(5).items():
-        for k in ks:
+        lo, hi = exp_b.region_bounds()[region]
+        for k in [*ks, lo + 0.011, hi - 0.011]:  # drawn, and a foot radius inside each end
             tb, doc = exp_b.b_testbed(k, "hexapod")
             body = np.array([tb.start_x, tb.start_y])
             feet = initial_stance(desc, body, 0.0, desc.gait.default, desc.gait.stance)
@@ -196,7 +203,8 @@ def test_experiment_b_summary_and_testbeds(tmp_path: Path) -> None:
     assert set(summary["regions"]) == {"I", "II", "III"}
     assert all(d["runs"] == 1 for d in summary["regions"].values())
     rows = summary["per_run"]
-    assert [r["k_m"] for r in rows] == [exp_b.b_positions(1)[n][0] for n in ("I", "II", "III")]
+    drawn = exp_b.b_positions(1, SHORT.seed)
+    assert [r["k_m"] for r in rows] == [drawn[n][0] for n in ("I", "II", "III")]
     for row in rows:
         assert row["why"].startswith("nothing broke the region")  # cut short before it
         path = tmp_path / "testbeds" / f"{row['testbed']}.toml"
@@ -206,12 +214,22 @@ def test_experiment_b_summary_and_testbeds(tmp_path: Path) -> None:
         assert written.goal_x == pytest.approx(generated.goal_x)
     assert "| I | 25–30 | 0/1 | 5/5 | 0/1 | 0 |" in md
     assert "| II | 18–25 | 0/1 | 1/5 | 0/1 | 0 |" in md
-    assert summary["k_margin_m"] == pytest.approx(FOOT_RADIUS)
+    assert summary["k_sampling"].startswith("uniform over each whole interval")
+    only = run_experiment("B", SHORT, tmp_path / "two", regions=("I", "III"))
+    assert set(only["regions"]) == {"I", "III"}
+    assert [r["k_m"] for r in only["per_run"]] == [drawn["I"][0], drawn["III"][0]]
+    with pytest.raises(RunError, match="regions must be some of I, II, III"):
+        run_experiment("B", SHORT, tmp_path / "bad", regions=("IV",))
 
 
-def _result(outcome: str, encountered: int | None, detected: int | None) -> SimpleNamespace:
+def _result(
+    outcome: str, encountered: int | None, detected: int | None, alerts: tuple = ()
+) -> SimpleNamespace:
     return SimpleNamespace(
-        outcome=outcome, collapses_encountered=encountered, collapses_detected=detected
+        outcome=outcome,
+        collapses_encountered=encountered,
+        collapses_detected=detected,
+        alerts=list(alerts),
     )
 
 
@@ -225,6 +243,9 @@ def test_b_success_is_the_papers() -> None:
     assert not exp_b.b_success(_result("fell", 1, 0))
     assert not exp_b.b_success(_result("fault", 1, 1))
     assert exp_b.b_success(_result("crossed", None, None))  # no ground truth: the outcome alone
+    # the paper's runs raised no alert: one over-torque or force-limit alert is no success
+    alert = Alert("force_limit", 3.0, "ML", 41.0, 38.0)
+    assert not exp_b.b_success(_result("crossed", 1, 1, (alert,)))
 
 
 def test_b_explain_tells_a_probe_from_a_follower_step() -> None:

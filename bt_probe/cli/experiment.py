@@ -7,6 +7,9 @@ import sys
 
 from bt_probe.cli import common
 
+#: --runs unless given.
+DEFAULT_RUNS = {"A": 5, "B": 20, "C": 5}
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.description = (
@@ -19,14 +22,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--runs",
         type=int,
-        default=5,
-        help="runs (A), runs per region (B), runs per gait/stance (C)",
+        default=None,
+        help="runs (A, default 5), runs per region (B, default 20), runs per gait/stance "
+        "(C, default 5)",
     )
     p.add_argument(
         "--jitter",
         type=float,
-        default=0.0,
-        help="A: jitter the start by up to this much (m), seeded",
+        default=None,
+        help="A: jitter the start by up to this much (m) in x and y, drawn from the seed, so "
+        "that runs are different walks (default 0.02 m; 0: the fixed start)",
+    )
+    p.add_argument(
+        "--regions",
+        default="I,II,III",
+        help="B: which regions to walk, comma-separated (default I,II,III)",
     )
     p.add_argument("--seed", type=int, default=0, help="base seed")
     p.add_argument("--robot", default="hexapod", help="robot description: name or path")
@@ -41,15 +51,21 @@ def main(args: argparse.Namespace) -> int:
     from bt_probe.files import atomic
     from bt_probe.run.experiments import Settings, run_experiment
 
-    if args.runs < 1:
+    runs = DEFAULT_RUNS[args.name] if args.runs is None else args.runs
+    if runs < 1:
         raise RunError("--runs must be at least 1")
+    if args.jitter is not None and args.jitter < 0:
+        raise RunError("--jitter must not be negative")
+    regions = tuple(r.strip() for r in args.regions.split(",") if r.strip())
+    if not regions or set(regions) - {"I", "II", "III"}:
+        raise RunError(f"--regions: some of I, II, III, comma-separated; got {args.regions!r}")
     atomic.claim_dir(args.out, "summary.json", "experiment", force=args.force)
     settings = Settings(
         backend=args.backend,
         robot=args.robot,
         tree=args.tree,
         seed=args.seed,
-        runs=args.runs,
+        runs=runs,
         backend_options=tuple(sorted(common.backend_options(args).items())),
         engine=common.engine_spec(args),
     )
@@ -58,8 +74,9 @@ def main(args: argparse.Namespace) -> int:
             args.name,
             settings,
             tmp,
-            jitter=args.jitter,
+            **({} if args.jitter is None else {"jitter": args.jitter}),
             progress=lambda line: print(line, file=sys.stderr, flush=True),
+            regions=regions,
         )
     print((args.out / "summary.md").read_text(encoding="utf-8"), end="")
     print(f"summary: {args.out / 'summary.json'}")

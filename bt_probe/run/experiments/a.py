@@ -18,6 +18,7 @@ from bt_probe.robot.backend import ground_truth
 from bt_probe.run import runner
 from bt_probe.run.experiments.common import (
     PAPER,
+    START_JITTER,
     Progress,
     Settings,
     cm,
@@ -35,7 +36,7 @@ from bt_probe.walk.records import ProbeRecord
 
 
 def experiment_a(
-    s: Settings, out: Path, jitter: float = 0.0, progress: Progress | None = None
+    s: Settings, out: Path, jitter: float = START_JITTER, progress: Progress | None = None
 ) -> dict[str, Any]:
     """Walk experiment-a `s.runs` times (start jittered by +/- `jitter` m when > 0)."""
     offsets = start_jitter(s.seed, s.runs, jitter) if jitter > 0 else [(0.0, 0.0)] * s.runs

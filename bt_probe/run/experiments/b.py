@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from bt_probe.errors import RunError
 from bt_probe.files import atomic
 from bt_probe.files.toml_check import Table
 from bt_probe.model.materials import load_materials
@@ -24,6 +25,10 @@ from bt_probe.walk.records import ProbeRecord
 
 #: Exp. B geometry (m): stride s, region width d, foothold radius t.
 S, D, T = 0.30, 0.05, 0.07
+#: The regions of k (Fig. 7).
+REGIONS = ("I", "II", "III")
+#: The least k drawn (m): just past the start foot's disc (the URDF's foot radius).
+START_CLEAR = FOOT_RADIUS + 0.001
 
 
 def region_bounds() -> dict[str, tuple[float, float]]:
@@ -65,26 +70,36 @@ def b_testbed(k: float, robot_name: str) -> tuple[Testbed, dict]:
     return parse_testbed(Table(doc, Path(f"{doc['name']}.toml"), ""), load_materials()), doc
 
 
-def b_positions(runs: int, margin: float = FOOT_RADIUS) -> dict[str, list[float]]:
-    """`runs` values of k spread evenly inside each region, `margin` clear of its ends.
+def b_positions(
+    runs: int, seed: int = 0, regions: Collection[str] = REGIONS
+) -> dict[str, list[float]]:
+    """`runs` values of k per region, drawn uniformly over each whole interval (seeded; each
+    region its own stream, so picking regions does not move the others' k).
 
-    The paper's regions treat the probe foot as a point. A foot of radius r whose point lands
-    within r of a boundary lies across an edge of the collapsible region (or of its foothold
-    region), a case none of I, II, III describes; so by default k stays a foot radius (the
-    URDF's sphere, `bt_probe.model.urdf.FOOT_RADIUS`) inside each interval. With `margin=0`
-    the values spread over the whole interval (never on a boundary).
+    The paper's regions treat the probe foot as a point; k anywhere in an interval includes
+    feet that land across an edge of the collapsible region, which the walk has to handle.
+    One exception: region III starts `START_CLEAR` out, past the start foot's edge, since a
+    region under a start foot is refused (a walk starts on sound ground).
     """
     out = {}
-    for name, (lo, hi) in region_bounds().items():
-        lo, hi = lo + margin, hi - margin
-        out[name] = [round(lo + (j + 0.5) * (hi - lo) / runs, 5) for j in range(runs)]
+    for index, (name, (lo, hi)) in enumerate(region_bounds().items()):
+        lo = max(lo, START_CLEAR)
+        if name in regions:
+            rng = np.random.default_rng([seed, index])
+            out[name] = [round(float(k), 5) for k in rng.uniform(lo, hi, runs)]
     return out
 
 
-def experiment_b(s: Settings, out: Path, progress: Progress | None = None) -> dict[str, Any]:
+def experiment_b(
+    s: Settings, out: Path, progress: Progress | None = None, regions: Collection[str] = REGIONS
+) -> dict[str, Any]:
+    """Walk `s.runs` testbeds per region (of `regions`), k drawn uniformly in each."""
+    unknown = sorted(set(regions) - set(REGIONS))
+    if unknown or not regions:
+        raise RunError(f"experiment B: regions must be some of I, II, III, got {sorted(regions)}")
     specs, docs = [], []
     ks_of: dict[str, float] = {}
-    for region, ks in b_positions(s.runs).items():
+    for region, ks in b_positions(s.runs, s.seed, regions).items():
         for j, k in enumerate(ks):
             tb, doc = b_testbed(k, s.robot)
             docs.append(doc)
@@ -139,9 +154,9 @@ def experiment_b(s: Settings, out: Path, progress: Progress | None = None) -> di
         "seed": s.seed,
         "regions": per_region,
         "k_bounds_m": region_bounds(),
-        "k_margin_m": FOOT_RADIUS,
-        "success_rule": "crossed, and every collapse met was detected by a probe (no leg fell "
-        "through the region)",
+        "k_sampling": "uniform over each whole interval, seeded by the base seed and region",
+        "success_rule": "crossed, every collapse met detected by a probe (no leg fell through "
+        "the region), and no alert raised",
         "paper": PAPER["B"],
         "per_run": rows,
     }
@@ -149,16 +164,18 @@ def experiment_b(s: Settings, out: Path, progress: Progress | None = None) -> di
         f"# Experiment B: the collapsible region within the stride ({s.backend})",
         "",
         f"s = {100 * S:.0f} cm, d = {100 * D:.0f} cm, t = {100 * T:.0f} cm; k is the distance "
-        "from the probing foot's stride start to the region, sampled a foot radius "
-        f"({100 * FOOT_RADIUS:.1f} cm) inside each interval. Success (paper): every leg passed "
-        "the region without falling through it, i.e. crossed, and every collapse met was "
-        "detected by a probe.",
+        "from the probing foot's stride start to the region, drawn uniformly over each whole "
+        f"interval (seed {s.seed}). Success (paper): every leg passed the region without "
+        "falling through it, i.e. crossed, every collapse met was detected by a probe, and "
+        "no alert was raised.",
         "",
         "| region | k (cm) | bt_probe | paper | crossed | a leg fell through |",
         "|---|---|---|---|---|---|",
     ]
     for name, (lo, hi) in region_bounds().items():
-        d = per_region.get(name, {"success": 0, "runs": 0, "crossed": 0, "fell_through": 0})
+        if name not in per_region:
+            continue
+        d = per_region[name]
         md.append(
             f"| {name} | {100 * lo:.0f}–{100 * hi:.0f} | {d['success']}/{d['runs']} | "
             f"{PAPER['B'][name]} | {d['crossed']}/{d['runs']} | {d['fell_through']} |"
@@ -184,8 +201,9 @@ def b_fell_through(r: RunResult) -> bool:
 
 
 def b_success(r: RunResult) -> bool:
-    """The paper's success: every leg passed the region without falling through it."""
-    return r.outcome == "crossed" and not b_fell_through(r)
+    """The paper's success: every leg passed the region without falling through it, and no
+    alert was raised ("no alerts were raised during any of the experiments", Sec. VII)."""
+    return r.outcome == "crossed" and not b_fell_through(r) and not r.alerts
 
 
 def b_explain(record: dict, testbed: Testbed, probe_legs: Collection[str]) -> str:

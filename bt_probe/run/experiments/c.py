@@ -17,6 +17,7 @@ from bt_probe.model.robot_description import load_robot
 from bt_probe.model.testbed import Testbed, parse_testbed
 from bt_probe.run.experiments.common import (
     PAPER,
+    START_JITTER,
     Progress,
     Settings,
     cm_plain,
@@ -58,7 +59,7 @@ def c_testbed() -> tuple[Testbed, dict]:
 def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> dict[str, Any]:
     tb, doc = c_testbed()
     atomic.write_text(out / "testbeds" / "exp-c-flat.toml", to_toml(doc))
-    offsets = start_jitter(s.seed, s.runs, 0.02)
+    offsets = start_jitter(s.seed, s.runs, START_JITTER)
     specs = []
     for gait, stance in COMBOS:
         for j, off in enumerate(offsets):

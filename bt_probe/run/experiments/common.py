@@ -105,7 +105,13 @@ def slug(text: str) -> str:
     return "".join(c if c.isalnum() else signs.get(c, "-") for c in text).strip("-")
 
 
+#: How far (m, in x and y) a start is jittered unless told otherwise: a few centimetres,
+#: drawn from the seed, so that runs of one experiment are different walks.
+START_JITTER = 0.02
+
+
 def start_jitter(seed: int, n: int, amplitude: float) -> list[tuple[float, float]]:
+    """`n` seeded start offsets (m), each coordinate uniform in +/- `amplitude`."""
     rng = np.random.default_rng(seed)
     return [tuple(v) for v in rng.uniform(-amplitude, amplitude, size=(n, 2))]
 
