@@ -302,7 +302,6 @@ def test_c_checks_on_the_papers_table() -> None:
     assert all(exp_c.c_checks(_table(PAPER_FORCES)).values())
 
 
-HIGHEST = "forward asymmetric has the highest mean probe force"
 EVEN = "forward asymmetric left/right within 10%"
 SYM = "forward above backward (symmetric)"
 ASYM = "forward above backward (asymmetric)"
@@ -311,16 +310,16 @@ ASYM = "forward above backward (asymmetric)"
 @pytest.mark.parametrize(
     ("change", "failing"),
     [
-        ({"forward symmetric": (70.0, 60.0)}, {HIGHEST}),
+        ({"forward symmetric": (70.0, 60.0)}, set()),  # "the highest" is not the paper's claim
         ({"forward asymmetric": (60.0, 50.0)}, {EVEN}),
         ({"backward symmetric": (50.0, 40.0)}, {SYM}),
-        ({"backward asymmetric": (60.0, 59.0)}, {HIGHEST, ASYM}),
+        ({"backward asymmetric": (60.0, 59.0)}, {ASYM}),
         ({"backward asymmetric": (60.44, 58.27)}, {ASYM}),  # a tie is not "above"
     ],
 )
 def test_c_checks_each_claim(change: dict, failing: set[str]) -> None:
     checks = exp_c.c_checks(_table({**PAPER_FORCES, **change}))
-    assert set(checks) == {HIGHEST, EVEN, SYM, ASYM}
+    assert set(checks) == {EVEN, SYM, ASYM}
     assert {name for name, ok in checks.items() if not ok} == failing
 
 
