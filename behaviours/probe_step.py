@@ -5,6 +5,7 @@ XML: `<ProbeStep leg="{swing_leg}" foothold="primary"/>`
 
 from __future__ import annotations
 
+import math
 from functools import cache
 from typing import TYPE_CHECKING, Any
 
@@ -68,6 +69,15 @@ class ProbeStep(WalkBehaviour):
             "how a collapse is decided: the shipped SVM, or the paper's threshold rule",
             choices=("svm", "threshold"),
         ),
+        Port(
+            "spots",
+            "input",
+            str,
+            "point",
+            "what is tested: the probe point alone (the paper), or the whole foothold region, "
+            "every spot a foot of this gait will stand on for it, rearmost first",
+            choices=("point", "region"),
+        ),
     )
     READS = (bb.FOOTHOLDS,)
     WRITES = (bb.FOOTHOLDS, bb.PROBES, bb.STEPS)
@@ -97,6 +107,12 @@ class ProbeStep(WalkBehaviour):
 
         return probing.probe_target(self.walker, leg, self.port("foothold"))
 
+    def spots(self, leg: str, target_xy: np.ndarray) -> list[np.ndarray]:
+        """The spots to test for the foothold at `target_xy`, the point itself last."""
+        if self.port("spots") == "region" and self.ledger.is_leader(leg):
+            return [*self.ledger.follower_spots(leg, target_xy), target_xy]
+        return [target_xy]
+
     def run(self) -> Task:
         from . import probing as p
         from .manoeuvres import on_ground
@@ -104,36 +120,47 @@ class ProbeStep(WalkBehaviour):
         w, leg = self.walker, self.port("leg")
         r, i, which = w.robot, w.robot.index(leg), self.port("foothold")
         target_xy = self.target(leg)
-        point = on_ground(target_xy)
         if (yield from p.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
             self.feedback_message = f"{leg}: the other legs cannot hold the robot"
             return Status.FAILURE
-        if not p.reachable(w, i, point):
-            self.feedback_message = (
-                f"{leg}: probe point ({target_xy[0]:.3f}, {target_xy[1]:.3f}) out of reach"
-            )
-            record = p.probe_record(w, leg, which, target_xy, 0.0, outcome="unreachable")
-            self.blackboard.get(bb.PROBES).append(record)
-            return Status.FAILURE
-        yield from p.lift_over(w, i, point)
-
-        force = p.target_force(w, i, target_xy)
-        profile = yield from p.push(w, i, point, force)
-        verdict = p.decide(self.detector, profile, force, r.desc.motion.probe_min_fraction)
-        record = p.probe_record(w, leg, which, target_xy, force, verdict, profile)
-        self.blackboard.get(bb.PROBES).append(record)
-        ledger = self.ledger
-        if not verdict.held:
-            if verdict.outcome == "untested":
+        spots = self.spots(leg, target_xy)
+        tested: list[float] = []
+        for k, spot_xy in enumerate(spots):
+            spot = on_ground(spot_xy)
+            behind = math.dist(target_xy.tolist(), spot_xy.tolist())
+            if not p.reachable(w, i, spot):
                 self.feedback_message = (
-                    f"{leg}: the push levelled off at {verdict.max_force:.1f} N "
-                    f"of {force:.1f} N: untested"
+                    f"{leg}: probe point ({spot_xy[0]:.3f}, {spot_xy[1]:.3f}) out of reach"
                 )
-            ledger.record_probe(leg, target_xy, collapsed=True, force=verdict.max_force)
-            yield from p.lift_clear(w, i, point)
-            return Status.FAILURE
+                record = p.probe_record(
+                    w, leg, which, spot_xy, 0.0, outcome="unreachable", behind=behind
+                )
+                self.blackboard.get(bb.PROBES).append(record)
+                return Status.FAILURE  # standing, or lifted clear over the last spot tested
+            # the first spot from where the foot stands; the next ones from over the last
+            yield from p.lift_over(w, i, spot) if k == 0 else p.lift_clear(w, i, spot)
+            force = p.target_force(w, i, spot_xy)
+            profile = yield from p.push(w, i, spot, force)
+            verdict = p.decide(self.detector, profile, force, r.desc.motion.probe_min_fraction)
+            record = p.probe_record(w, leg, which, spot_xy, force, verdict, profile, behind=behind)
+            self.blackboard.get(bb.PROBES).append(record)
+            if not verdict.held:
+                if verdict.outcome == "untested":
+                    self.feedback_message = (
+                        f"{leg}: the push levelled off at {verdict.max_force:.1f} N "
+                        f"of {force:.1f} N: untested"
+                    )
+                # one spot that fails rejects the whole foothold
+                self.ledger.record_probe(leg, target_xy, collapsed=True, force=verdict.max_force)
+                yield from p.lift_clear(w, i, spot)
+                return Status.FAILURE
+            tested.append(verdict.max_force)
+            if k + 1 < len(spots):
+                yield from p.lift_clear(w, i, spot)
+        point = on_ground(target_xy)
         yield from p.stand_on(w, i, point)  # at the support plane's height, like every foot
-        foothold = ledger.record_probe(leg, target_xy, collapsed=False, force=verdict.max_force)
-        ledger.move(leg, foothold.id, target_xy)
+        # the foothold is good for what every spot of it was tested to
+        foothold = self.ledger.record_probe(leg, target_xy, collapsed=False, force=min(tested))
+        self.ledger.move(leg, foothold.id, target_xy)
         self.count_step()
         return Status.SUCCESS

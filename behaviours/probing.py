@@ -11,7 +11,7 @@ compose the same pieces rather than copy or subclass it:
    profile.
 5. `decide`: the detector's decision, and whether the push tested the foothold at all.
 6. `stand_on` or `lift_clear`: put weight on a foothold that held, or lift off one that did
-   not.
+   not (and, lifted, on to wait over the next spot of a region-aware probe).
 
 `probe_record` turns a probe into the `ProbeRecord` the run keeps. Every move is a generator
 over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoeuvres`.
@@ -20,11 +20,12 @@ over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoe
 from __future__ import annotations
 
 from collections.abc import Generator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from py_trees.common import Status
 
+from bt_probe.collapse.give_way import gave_way
 from bt_probe.collapse.profile import Decision, Detector, ProbeProfile
 from bt_probe.walk.force_model import max_load, push_within_limits
 from bt_probe.walk.geometry import favourable_point, support_polygon
@@ -162,10 +163,14 @@ def push(
 
 
 def decide(detector: Detector, profile: ProbeProfile, force: float, min_fraction: float) -> Verdict:
-    """The detector's decision on `profile`. A push that held but stopped short of
-    `min_fraction` of its target `force` (it levelled off: the leg or the body gave out
-    first) has not tested the foothold for the load it would carry: outcome "untested"."""
+    """The detector's decision on `profile`, overruled where the ground gave way during the
+    push and caught the foot again (`collapse.give_way`: partial support, a foot across a
+    patch's edge). A push that held but stopped short of `min_fraction` of its target `force`
+    (it levelled off: the leg or the body gave out first) has not tested the foothold for the
+    load it would carry: outcome "untested"."""
     decision = detector.decide(profile)
+    if not decision.collapsed and gave_way(profile):
+        decision = replace(decision, collapsed=True, detector=f"{decision.detector}+give-way")
     fmax = profile.max_force
     short = not decision.collapsed and fmax < min_fraction * force
     outcome: ProbeOutcome = "collapsed" if decision.collapsed else "untested" if short else "held"
@@ -196,6 +201,7 @@ def probe_record(
     verdict: Verdict | None = None,
     profile: ProbeProfile | None = None,
     outcome: ProbeOutcome | None = None,
+    behind: float = 0.0,
 ) -> ProbeRecord:
     """The run's record of one probe of `xy` to `force`, ending now: from the push's first
     contact (`profile`) or now, the verdict's outcome unless `outcome` says otherwise
@@ -220,4 +226,5 @@ def probe_record(
         detector=d.detector if d else None,
         com_to_probe_m=round(float(np.linalg.norm(r.body.xy - xy)), 4),
         farthest_support_m=round(farthest, 4),
+        behind_m=round(behind, 4),
     )

@@ -23,7 +23,8 @@ def _found(which: str, rec: ProbeRecord | None) -> str:
     if rec is None:
         return f"the {which} foothold was not probed"
     if rec.outcome == "collapsed":
-        return f"the {which} foothold collapsed"
+        where = f" {100 * rec.behind_m:.0f} cm behind its point" if rec.behind_m > 0 else ""
+        return f"the {which} foothold collapsed{where}"
     if rec.outcome == "unreachable":
         return f"the {which} probe point ({rec.x:.3f}, {rec.y:.3f}) was out of reach"
     if rec.outcome == "untested":

@@ -318,6 +318,89 @@ def test_probe_step_primary_on_flat(ready_to_probe):
     assert np.linalg.norm(at_lift - target) < np.linalg.norm(centroid - target)
 
 
+def behind_patch(tmp_path, x0: float, x1: float) -> str:
+    """The flat testbed with one styrofoam patch on FR's track from x0 to x1 (m)."""
+    text = resources.resolve("testbeds", "flat").read_text(encoding="utf-8")
+    path = tmp_path / "behind.toml"
+    path.write_text(
+        text.replace('name = "flat"', 'name = "behind"')
+        + f"""
+[[region]]
+name = "behind"
+x = {(x0 + x1) / 2}
+y = -0.30
+size_x = {x1 - x0}
+size_y = 0.16
+material = "styrofoam"
+""",
+        encoding="utf-8",
+    )
+    return str(path)
+
+
+def region_probe(robot, foothold: str = "primary") -> tuple[Ticker, list[Sample]]:
+    log: list[Sample] = []
+    t = Ticker(ProbeStep(leg="FR", foothold=foothold, spots="region"), robot)
+    t.run(8000, each=record(robot.index("FR"), log))
+    return t, log
+
+
+def test_region_probe_tests_every_follower_spot_then_the_point(ready_to_probe):
+    robot, ledger, _ = ready_to_probe("flat")
+    i = robot.index("FR")
+    target = ledger.primary_target("FR", robot.feet_xy())
+    steps0, n = blackboard("steps"), len(ledger.footholds)
+
+    t, log = region_probe(robot)
+
+    assert_running_then(t, Status.SUCCESS)
+    assert_margin_positive_every_tick(t)
+    probes = blackboard("probes")
+    # rearmost first: where the back foot, then the middle foot will stand, then the point
+    assert [p.behind_m for p in probes] == [0.04, 0.02, 0.0]
+    ftl = robot.desc.gait.ftl_offset
+    for p, rank in zip(probes, (2, 1, 0), strict=True):
+        assert p.leg == "FR" and p.foothold == "primary" and p.outcome == "held"
+        assert (p.x, p.y) == pytest.approx((target[0] - ftl * rank, target[1]), abs=1e-4)
+    assert probes[0].t_end < probes[1].t_start and probes[1].t_end < probes[2].t_start
+    # the foot never stood between the spots: lifted once, down on the point at the end
+    lifted = [k for k, s in enumerate(log) if not s.stance]
+    assert lifted == list(range(lifted[0], lifted[-1] + 1))
+    assert np.allclose(robot.feet[i], [*target, 0.0], atol=1e-4) and robot.stance[i]
+    # one tested foothold, good for the least force any of its spots was tested to
+    assert len(ledger.footholds) == n + 1
+    fh = ledger.footholds[-1]
+    assert fh.state == "tested" and ledger.on["FR"] == fh.id
+    assert fh.limit == pytest.approx(min(p.features[0] for p in probes), abs=1e-4)
+    assert blackboard("steps") == steps0 + 1
+
+
+def test_region_probe_rejects_a_foothold_whose_follower_spot_collapses(ready_to_probe, tmp_path):
+    """A patch 4 cm behind the probe point, under the back foot's spot only: the point itself
+    is sound, yet the first probe breaks the patch and the foothold is rejected without
+    probing on."""
+    target_x = 0.945
+    robot, ledger, _ = ready_to_probe(behind_patch(tmp_path, target_x - 0.05, target_x - 0.03))
+    i = robot.index("FR")
+    n = len(ledger.footholds)
+
+    t, _ = region_probe(robot)
+
+    assert_running_then(t, Status.FAILURE)
+    probes = blackboard("probes")
+    assert [(p.behind_m, p.outcome) for p in probes] == [(0.04, "collapsed")]  # fail fast
+    fh = ledger.footholds[n]
+    assert fh.state == "collapsed" and np.allclose(fh.xy, [target_x, -0.3])
+    assert fh.id not in ledger.track[-1]
+    truth = robot.backend.truth()
+    assert [(e.leg, e.probing) for e in truth.collapses] == [("FR", True)]
+    assert truth.fell is None and not robot.stance[i]
+    # the paper's probe tests the point alone and passes the same foothold as sound
+    robot, ledger, _ = ready_to_probe(behind_patch(tmp_path, target_x - 0.05, target_x - 0.03))
+    t, _ = probe(robot)
+    assert t.status == Status.SUCCESS and blackboard("probes")[-1].outcome == "held"
+
+
 def test_probe_step_from_the_start_stance(kinematic_robot):
     robot, ledger, _ = kinematic_robot
     target = ledger.primary_target("FR", robot.feet_xy())

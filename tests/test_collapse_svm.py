@@ -352,3 +352,36 @@ def test_a_walk_decides_without_scikit_learn_and_a_stale_card_is_not_trusted(tmp
     cs.card_path_for(model).write_text(json.dumps(card))
     with pytest.raises(cs.ModelError, match=r"m\.card\.json: decision\.scale: shape"):
         cs.load(model)
+
+
+def test_give_way_finds_a_push_caught_by_an_edge() -> None:
+    """The force of a push across a patch's edge (from the kinematic double-collapse walk):
+    rises to 9 N, falls to nothing as the patch breaks, rises to 52 N on the wood beside it."""
+    from bt_probe.collapse.give_way import GIVE_WAY_MIN_PEAK, gave_way
+    from bt_probe.collapse.profile import ProbeProfile
+
+    def profile(force: list[float]) -> ProbeProfile:
+        p = ProbeProfile()
+        for k, f in enumerate(force):
+            p.add(0.02 * k, f, 0.0004 * k)
+        return p
+
+    caught = [0.4, 6.1, 6.1, 9.1, 0.0, 0.0, 0.0, 51.9, 51.9, 51.9]
+    assert gave_way(profile(caught))
+    sound = [0.4, 3.0, 8.0, 15.0, 24.0, 33.0, 41.0, 45.0, 44.8, 44.9, 44.7]
+    assert not gave_way(profile(sound))
+    # a first touch's wobble below the minimum peak is no give-way
+    assert not gave_way(profile([0.5, GIVE_WAY_MIN_PEAK - 0.1, 1.0, 10.0, 20.0, 20.0]))
+    # a sound push that levels off and sags a little holds
+    assert not gave_way(profile([2.0, 10.0, 20.0, 30.0, 28.0, 26.0, 25.0]))
+
+
+def test_give_way_holds_for_every_shipped_sound_probe_it_can_see() -> None:
+    """No sound probe of a kinematic walk on flat ground gives way (PyBullet's walks are
+    checked by the PyBullet tests)."""
+    from bt_probe.run.runner import RunSpec, run
+
+    result, record = run(RunSpec(tree="probe_walk", testbed="flat"), progress=False)
+    assert result.outcome == "crossed"
+    assert record["probes"] and not any(p["collapsed"] for p in record["probes"])
+    assert not any("give-way" in (p["detector"] or "") for p in record["probes"])

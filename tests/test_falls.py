@@ -25,13 +25,17 @@ def _walk(tree: str, testbed: str | Path) -> tuple[dict[str, Any], dict[str, Any
 
 
 def test_a_follower_placed_off_the_tested_point_onto_a_collapsed_patch() -> None:
-    # random-7-00013: FR's probe at x=1.43 held 0.8 cm beyond a balsa patch that had given
-    # way earlier; MR, 2 cm behind that point, stood on the patch
-    result, record, testbed = _walk("probe_walk", DATA / "follower_offset.toml")
+    # random-7-00013: the paper's FR probe at x=1.43 held 0.8 cm beyond a balsa patch that
+    # had given way earlier; MR, 2 cm behind that point, stood on the patch
+    result, record, testbed = _walk("paper_walk", DATA / "follower_offset.toml")
     assert result["outcome"] == "fell"
     fall = explain_fall(result, record, testbed)
     assert (fall.kind, fall.leg, fall.region) == ("follower_offset", "MR", "patch-0")
     assert "tested by FR" in fall.text and "2.0 cm from that point" in fall.text
+    # the region-aware walk tests MR's spot too, and does not put a foot on the patch
+    result, record, _ = _walk("probe_walk", DATA / "follower_offset.toml")
+    assert result["outcome"] != "fell", record["reason"]
+    assert result["collapses_encountered"] == result["collapses_detected"]
 
 
 def test_a_walk_without_probes_falls_on_an_untested_foothold() -> None:

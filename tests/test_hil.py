@@ -21,6 +21,12 @@ from dxl_helpers import start_emulator, stop_emulator
 from bt_probe.run.runner import RunSpec, run
 from bt_probe.walk.records import ProbeRecord
 
+#: The paper's walk: the servo path does not depend on the tree, and this is the walk that
+#: crosses experiment-a on physics with no alert. The region-aware probe_walk raises one
+#: force-limit alert there (MR carries 48-50 N on a foothold tested to 47.7 N, between FR's
+#: last pushes): issue 13, open.
+TREE = "paper_walk"
+
 
 def _detected(collapse: dict, probes: list[ProbeRecord]) -> bool:
     leg, time = collapse["leg"], collapse["time"]
@@ -36,7 +42,7 @@ def test_servo_backend_crosses_experiment_a_through_the_physics_emulator(tmp_pat
     try:
         walk = subprocess.run(
             [
-                str(Path(sys.executable).parent / "bt-probe"), "run", "probe_walk",
+                str(Path(sys.executable).parent / "bt-probe"), "run", TREE,
                 "--backend", "servo", "--port", pty, "--testbed", "experiment-a",
                 # this machine is shared: generous bus timeouts, a watchdog over the worst
                 # cycle (a robot keeps the defaults, 10 ms and 100 ms)
@@ -64,7 +70,9 @@ def test_servo_backend_crosses_experiment_a_through_the_physics_emulator(tmp_pat
     assert all(_detected(c, probes) for c in truth["collapses"]), truth["collapses"]
 
     # the same outcome as the PyBullet backend driven directly
-    direct, direct_record = run(RunSpec(backend="pybullet", testbed="experiment-a"), False)
+    direct, direct_record = run(
+        RunSpec(tree=TREE, backend="pybullet", testbed="experiment-a"), False
+    )
     assert direct.outcome == result["outcome"]
     assert direct.steps == result["steps"] and direct.probes == result["probes"]
     assert direct.collapses_detected == len(truth["collapses"])

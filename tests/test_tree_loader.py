@@ -151,8 +151,11 @@ def test_plain_walk_structure() -> None:
     )
 
 
-@pytest.mark.parametrize("name", ["probe_walk", "probe_all_legs"])
-def test_shipped_subtrees_remap_leg_to_swing_leg(name: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "spots"),
+    [("probe_walk", {"spots": "region"}), ("paper_walk", {}), ("probe_all_legs", {})],
+)
+def test_shipped_subtrees_remap_leg_to_swing_leg(name: str, spots: dict) -> None:
     loaded = load_tree(name)
     ported = [n for n in meta_nodes(loaded.root) if isinstance(n, PortedBehaviour)]
     assert {type(n).__name__ for n in ported} >= {"ProbeStep", "CollapseFallback", "IsProbeLeg"}
@@ -161,8 +164,9 @@ def test_shipped_subtrees_remap_leg_to_swing_leg(name: str) -> None:
             assert node.ports.keys()["leg"] == "swing_leg", node.name
     probe = by_name(loaded.root, "probe primary")
     assert probe.bt_meta.subtree == ("LegStep", "ProbeWithFallback")
-    assert probe.bt_meta.ports == {"leg": "{swing_leg}", "foothold": "primary"}
-    assert probe.bt_local_ports == {"leg": "{leg}", "foothold": "primary"}
+    assert probe.bt_meta.ports == {"leg": "{swing_leg}", "foothold": "primary", **spots}
+    assert probe.bt_local_ports == {"leg": "{leg}", "foothold": "primary", **spots}
+    assert probe.port("spots") == spots.get("spots", "point")  # the paper's by default
     assert probe.ports.bindings["foothold"].literal == "primary"
     clusters = [n for n in meta_nodes(loaded.root) if n.bt_meta.kind == "SubTree"]
     assert [n.subtree_id for n in clusters] == ["LegStep", "ProbeWithFallback"]

@@ -65,18 +65,28 @@ def test_experiment_a_crosses_detecting_every_collapse(walk):
     assert {e["leg"] for e in record["collapses"]} == {"FL", "FR"}
 
 
-def test_double_collapse_stops_safely(walk):
-    result, record = walk("double-collapse")
+@pytest.mark.parametrize("tree", ["probe_walk", "paper_walk"])
+def test_double_collapse_stops_safely(walk, tree):
+    result, record = walk("double-collapse", tree=tree)
     assert result["outcome"] == "stopped", record["reason"]
-    assert result["collapses_encountered"] == result["collapses_detected"] == 2
     assert result["min_stability_margin_m"] > 0.0
     assert record["final_stability_margin_m"] is not None
     assert record["final_stability_margin_m"] > 0.0
+    assert not any(a["kind"] == "fall" for a in result["alerts"])
+    assert record["reason"].startswith("FR: ")
+
+
+@pytest.mark.parametrize("tree", ["probe_walk", "paper_walk"])
+def test_double_collapse_detects_both_collapses(walk, tree):
+    """Each patch's near edge lies exactly under the region-aware walk's rearmost spot: the
+    push there breaks the patch and is caught by the wood at the edge (partial support),
+    which the give-way rule must call a collapse."""
+    result, record = walk("double-collapse", tree=tree)
+    assert result["collapses_encountered"] == result["collapses_detected"] == 2
     assert [p["foothold"] for p in record["probes"] if p["collapsed"]] == [
         "primary",
         "alternative",
     ]
-    assert not any(a["kind"] == "fall" for a in result["alerts"])
 
 
 def test_flat_crosses_without_a_collapse(walk):

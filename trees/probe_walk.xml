@@ -1,9 +1,13 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- The paper's probe-before-step walk (Tennakoon et al., Sec. III, Fig. 2).
+<!-- Probe-before-step, region-aware: the paper's walk (Tennakoon et al., Sec. III, Fig. 2;
+     exactly: paper_walk.xml) with each probe testing the whole foothold region, every spot a
+     foot of this gait will stand on for it (the follower spots 2 and 4 cm behind the probe
+     point, rearmost first, then the point: the homogeneity check of the paper's Sec. VIII).
      Each step moves the next leg of the crawl gait. A probe leg (a front leg) tests its
-     primary foothold first; on a collapse it puts the foot back and tests the alternative
-     10 cm behind; a second collapse stops the walk safely. Any other leg steps onto
-     footholds the front legs have tested. The walk succeeds once the body passes the goal. -->
+     primary foothold first; on a collapse (or a push that fell short) it puts the foot back
+     and tests the alternative 10 cm behind; a second failure stops the walk safely. Any
+     other leg steps onto footholds the front legs have tested. The walk succeeds once the
+     body passes the goal. -->
 <root BTCPP_format="4" main_tree_to_execute="ProbeWalk">
   <BehaviorTree ID="ProbeWalk">
     <Fallback name="walk">
@@ -40,10 +44,10 @@
        second collapse (StopOnSecondCollapse always fails, ending the walk). -->
   <BehaviorTree ID="ProbeWithFallback">
     <Fallback name="probe with fallback">
-      <ProbeStep name="probe primary" leg="{leg}" foothold="primary"/>
+      <ProbeStep name="probe primary" leg="{leg}" foothold="primary" spots="region"/>
       <Sequence name="try the alternative">
         <CollapseFallback leg="{leg}"/>
-        <ProbeStep name="probe alternative" leg="{leg}" foothold="alternative"/>
+        <ProbeStep name="probe alternative" leg="{leg}" foothold="alternative" spots="region"/>
       </Sequence>
       <StopOnSecondCollapse leg="{leg}"/>
     </Fallback>

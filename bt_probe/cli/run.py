@@ -22,7 +22,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "tree",
         nargs="?",
         default="probe_walk",
-        help="walk tree: a file, or a shipped one (probe_walk, plain_walk, probe_all_legs)",
+        help="walk tree: a file, or a shipped one (probe_walk, paper_walk, plain_walk, "
+        "probe_all_legs)",
     )
     p.add_argument("--robot", default="hexapod", help="robot description: name or path")
     p.add_argument("--testbed", default="experiment-a", help="testbed: name or path")

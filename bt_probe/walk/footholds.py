@@ -108,6 +108,14 @@ class FootholdLedger:
         fh = self.footholds[track[pos + 1]]
         return fh.xy - self.robot.gait.ftl_offset * role.rank * self.heading, fh.id
 
+    def follower_spots(self, leg: str, xy: np.ndarray) -> list[np.ndarray]:
+        """Where the followers of front leg `leg` will stand for a foothold at `xy` (world),
+        rearmost first: each its FTL offset times its rank behind the point."""
+        side = self._roles[leg].side
+        ranks = sorted(r.rank for r in self._roles.values() if r.side == side and r.rank > 0)
+        offset = self.robot.gait.ftl_offset
+        return [np.asarray(xy, float) - offset * rank * self.heading for rank in reversed(ranks)]
+
     def record_probe(self, leg: str, xy: np.ndarray, collapsed: bool, force: float) -> Foothold:
         """Enter a probed foothold; a sound one joins the leg's track with its force limit."""
         side = self._roles[leg].side

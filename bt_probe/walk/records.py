@@ -44,13 +44,16 @@ class ProbeRecord:
     #: the farthest other support foot from the probe point (m), for
     #: `bt_probe.walk.force_model.load_bound`: what a CoM distance allows this probe at best
     farthest_support_m: float
+    #: how far behind its foothold's point this spot is (m): 0 for the point itself; a
+    #: region-aware probe also tests the spots the follower feet will stand on
+    behind_m: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> ProbeRecord:
-        return cls(**{f.name: data[f.name] for f in fields(cls)})
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
     def spans(self, time: float, tolerance: float = 1e-6) -> bool:
         """Whether `time` (s) falls within this probe's push."""
