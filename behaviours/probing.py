@@ -163,13 +163,18 @@ def push(
 
 
 def decide(detector: Detector, profile: ProbeProfile, force: float, min_fraction: float) -> Verdict:
-    """The detector's decision on `profile`, overruled where the ground gave way during the
-    push and caught the foot again (`collapse.give_way`: partial support, a foot across a
-    patch's edge). A push that held but stopped short of `min_fraction` of its target `force`
+    """The detector's decision on `profile`, overruled where the foot found no ground at all
+    down to the probe depth (a hole: a patch that gave way before, e.g. under the primary
+    foothold's probe) or where the ground gave way during the push and caught the foot
+    again (`collapse.give_way`: partial support, a foot across a patch's edge). A push that
+    held but stopped short of `min_fraction` of its target `force`
     (it levelled off: the leg or the body gave out first) has not tested the foothold for the
     load it would carry: outcome "untested"."""
     decision = detector.decide(profile)
-    if not decision.collapsed and gave_way(profile):
+    if not decision.collapsed and profile.contact_z is None:
+        # down to the probe depth without touching: a hole (a patch that gave way before)
+        decision = replace(decision, collapsed=True, detector=f"{decision.detector}+no-ground")
+    elif not decision.collapsed and gave_way(profile):
         decision = replace(decision, collapsed=True, detector=f"{decision.detector}+give-way")
     fmax = profile.max_force
     short = not decision.collapsed and fmax < min_fraction * force

@@ -401,6 +401,25 @@ def test_region_probe_rejects_a_foothold_whose_follower_spot_collapses(ready_to_
     assert t.status == Status.SUCCESS and blackboard("probes")[-1].outcome == "held"
 
 
+def test_a_push_into_the_hole_a_collapse_left_is_a_collapse(ready_to_probe, tmp_path):
+    """One long patch under both footholds' rear spots: the primary's first push breaks it,
+    and the alternative's first push then goes down to the probe depth touching nothing. No
+    ground is no foothold: collapsed (not "untested", as a push that fell short)."""
+    robot, _, _ = ready_to_probe(behind_patch(tmp_path, 0.79, 0.92))
+    t, _ = region_probe(robot)
+    assert t.status == Status.FAILURE
+    fb = Ticker(CollapseFallback(leg="FR"), robot)
+    fb.run(5000)
+    assert fb.status == Status.SUCCESS
+    t, _ = region_probe(robot, foothold="alternative")
+    assert t.status == Status.FAILURE
+    first, second = blackboard("probes")
+    assert (first.foothold, first.behind_m, first.outcome) == ("primary", 0.04, "collapsed")
+    assert (second.foothold, second.behind_m, second.outcome) == ("alternative", 0.04, "collapsed")
+    assert second.features == [0.0, 0.0, 0.0, 0.0] and second.detector.endswith("+no-ground")
+    assert len(robot.backend.truth().collapses) == 1  # the one patch, broken once
+
+
 def test_probe_step_from_the_start_stance(kinematic_robot):
     robot, ledger, _ = kinematic_robot
     target = ledger.primary_target("FR", robot.feet_xy())
