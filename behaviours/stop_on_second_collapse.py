@@ -34,10 +34,12 @@ def _found(which: str, rec: ProbeRecord | None) -> str:
 
 def stop_reason(leg: str, probes: Sequence[ProbeRecord]) -> str:
     """Why `leg` stops, from its probes since its last foothold that held: what each of the
-    two footholds' probes found (StopOnSecondCollapse is reached by any failure of either)."""
+    two footholds' last probes found (StopOnSecondCollapse is reached by any failure of
+    either). A foothold held when its point did (a region-aware probe tests the point last;
+    the spots behind it that held before a failure belong to this attempt)."""
     last: dict[str, ProbeRecord] = {}
     for rec in reversed(probes):
-        if rec.leg != leg or rec.outcome == "held":
+        if rec.leg != leg or (rec.outcome == "held" and rec.behind_m == 0.0):
             break
         last.setdefault(rec.foothold, rec)
     found = "; ".join(_found(which, last.get(which)) for which in FOOTHOLDS)

@@ -601,6 +601,17 @@ def test_stop_reason_reads_only_this_attempt() -> None:
     assert stop_reason("FR", [*earlier, _record("FR", "primary")]) == (
         "FR: the primary foothold collapsed; the alternative foothold was not probed; stopped"
     )
+    # region-aware: the alternative's rear spots held before its point failed
+    spots = [
+        replace(_record("FR", "primary"), behind_m=0.04),
+        replace(_record("FR", "alternative", x=0.805), outcome="held", behind_m=0.04),
+        replace(_record("FR", "alternative", x=0.825), outcome="held", behind_m=0.02),
+        replace(_record("FR", "alternative", x=0.845), outcome="untested"),
+    ]
+    assert stop_reason("FR", [*earlier, *spots]) == (
+        "FR: the primary foothold collapsed 4 cm behind its point; the alternative push "
+        "stopped short of 30.0 N (untested); stopped"
+    )
     assert stop_reason("FL", [*earlier, _record("FR", "primary")]) == (
         "FL: the primary foothold was not probed; the alternative foothold was not probed; stopped"
     )
