@@ -409,6 +409,10 @@ class PyBulletBackend:
         self._effort = [j.effort for leg in self.desc.legs for j in leg.joints]
         self._limp = [False] * len(self._all_joints)
         self._velocity = [j.velocity for leg in self.desc.legs for j in leg.joints]
+        self._velocity_caps_set = False
+        self._zero_velocities = [0.0] * len(self._all_joints)
+        self._position_gains = [POSITION_GAIN] * len(self._all_joints)
+        self._velocity_gains = [VELOCITY_GAIN] * len(self._all_joints)
         for link in range(-1, pb.getNumJoints(rid, physicsClientId=c)):
             pb.setCollisionFilterGroupMask(
                 rid, link, _ROBOT, _PANEL | _TILE | _FLOOR, physicsClientId=c
@@ -434,21 +438,25 @@ class PyBulletBackend:
     def command(self, q: list[np.ndarray], body: Pose) -> None:
         c, rid = self.client, self.robot_id
         flat = np.concatenate([np.asarray(qi, dtype=float) for qi in q]).tolist()
-        for j, target, force, vmax, limp in zip(
-            self._all_joints, flat, self._effort, self._velocity, self._limp, strict=True
-        ):
-            pb.setJointMotorControl2(
-                rid,
-                j,
-                pb.POSITION_CONTROL,
-                targetPosition=target,
-                targetVelocity=0.0,
-                force=0.0 if limp else force,
-                maxVelocity=vmax,
-                positionGain=POSITION_GAIN,
-                velocityGain=VELOCITY_GAIN,
-                physicsClientId=c,
-            )
+        forces = [0.0 if limp else f for f, limp in zip(self._effort, self._limp, strict=True)]
+        if not self._velocity_caps_set:
+            # The array call cannot set a joint's velocity cap; the motor keeps the one set here.
+            for j, vmax in zip(self._all_joints, self._velocity, strict=True):
+                pb.setJointMotorControl2(
+                    rid, j, pb.POSITION_CONTROL, maxVelocity=vmax, force=0.0, physicsClientId=c
+                )
+            self._velocity_caps_set = True
+        pb.setJointMotorControlArray(
+            rid,
+            self._all_joints,
+            pb.POSITION_CONTROL,
+            targetPositions=flat,
+            targetVelocities=self._zero_velocities,
+            forces=forces,
+            positionGains=self._position_gains,
+            velocityGains=self._velocity_gains,
+            physicsClientId=c,
+        )
         # Where the feet are meant to be (world), now and one command ago: only for telling a
         # probing foot (driven down) from one standing still when a tile gives way.
         feet = body.to_world(self.leg_set.feet(q))
