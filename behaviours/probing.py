@@ -11,7 +11,8 @@ compose the same pieces rather than copy or subclass it:
    profile.
 5. `decide`: the detector's decision, and whether the push tested the foothold at all.
 6. `stand_on` or `lift_clear`: put weight on a foothold that held, or lift off one that did
-   not (and, lifted, on to wait over the next spot of a region-aware probe).
+   not (and, lifted, on to wait over the next spot of a region-aware probe); `unload` first
+   takes the push's load off the foot slowly.
 
 `probe_record` turns a probe into the `ProbeRecord` the run keeps. Every move is a generator
 over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoeuvres`.
@@ -192,9 +193,28 @@ def stand_on(w: Walker, index: int, point: np.ndarray) -> Task:
     return Status.SUCCESS
 
 
+def unload(w: Walker, index: int) -> Task:
+    """Raise the probing foot at the unload speed until it carries less than the contact force
+    (at most the probe depth): a loaded foot lifted at swing speed drops the body onto the
+    other feet, and that jolt loads them past what the force model gives them (seen on
+    PyBullet: 50 N on a foot the model gives 40, over its foothold's 48 N limit)."""
+    r = w.robot
+    m = r.desc.motion
+    z0, dt = float(r.feet[index, 2]), r.desc.control_period
+    while r.loads[index] >= m.contact_force and r.feet[index, 2] - z0 < m.probe_depth:
+        r.set_foot(index, r.feet[index] + np.array([0.0, 0.0, m.unload_speed * dt]))
+        t = r.time
+        yield
+        dt = max(r.time - t, 0.0)  # the backend's own period, which may differ from the nominal
+    return Status.SUCCESS
+
+
 def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
-    """Lift the probing foot back up over `point`, off a foothold that did not hold."""
-    return w.move_foot(index, np.array([w.robot.feet[index].copy(), above(w, point)]))
+    """Lift the probing foot back up over `point`, off a foothold that did not hold or on to
+    the next spot of a foothold: unloaded gently first, then at the foot speed."""
+    yield from unload(w, index)
+    yield from w.move_foot(index, np.array([w.robot.feet[index].copy(), above(w, point)]))
+    return Status.SUCCESS
 
 
 def probe_record(

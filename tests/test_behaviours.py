@@ -3,6 +3,7 @@ tick, what it writes to the blackboard and the ledger, where it leaves the robot
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -373,6 +374,29 @@ def test_region_probe_tests_every_follower_spot_then_the_point(ready_to_probe):
     assert fh.state == "tested" and ledger.on["FR"] == fh.id
     assert fh.limit == pytest.approx(min(p.features[0] for p in probes), abs=1e-4)
     assert blackboard("steps") == steps0 + 1
+
+
+def test_region_probe_takes_the_load_off_slowly_between_spots(ready_to_probe):
+    """Between two spots the loaded foot rises at the unload speed until it carries nothing,
+    then at the foot speed: lifted at once, the body drops onto the other feet (on PyBullet
+    that jolt put 50 N on a foot whose foothold was tested to 48 N)."""
+    robot, _, _ = ready_to_probe("flat")
+    m, period = robot.desc.motion, robot.desc.control_period
+    _, log = region_probe(robot)
+
+    rises = [
+        (b.foot[2] - a.foot[2], a.load)
+        for a, b in itertools.pairwise(log)
+        if not a.stance and b.foot[2] > a.foot[2] + 1e-12
+    ]
+    loaded = [dz for dz, load in rises if load >= m.contact_force]
+    free = [dz for dz, load in rises if load < m.contact_force]
+    # two unloads (after the spots 4 and 2 cm behind), each some periods long
+    assert len(loaded) >= 4, rises
+    assert max(loaded) <= m.unload_speed * period * (1 + 1e-9)
+    assert max(free) > 2 * m.unload_speed * period  # unloaded, the foot goes at its own speed
+    probes = blackboard("probes")
+    assert [p.outcome for p in probes] == ["held"] * 3
 
 
 def test_region_probe_rejects_a_foothold_whose_follower_spot_collapses(ready_to_probe, tmp_path):

@@ -169,6 +169,7 @@ class MotionSpec:
     probe_min_fraction: float = 0.5
     load_levelling_gain: float = 0.0
     load_levelling_limit: float = 0.01
+    unload_speed: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -466,6 +467,7 @@ def _parse_motion(t: Table) -> MotionSpec:
         probe_min_fraction=t.number("probe_min_fraction", 0.5, min=0.0, max=1.0),
         load_levelling_gain=t.number("load_levelling_gain", 0.0, min=0.0, max=1.0),
         load_levelling_limit=t.number("load_levelling_limit", 0.01, min=0.0, max=0.05),
+        unload_speed=t.number("unload_speed", 0.05, positive=True),
     )
     t.reject_unknown()
     return motion
