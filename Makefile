@@ -79,10 +79,11 @@ WORKERS ?= 2
 # The paper's three experiments (Sec. VII) on PyBullet, on $(WORKERS) workers; each writes
 # summary.json and summary.md beside its runs (--force: they replace the last results). A runs
 # once from the paper's fixed start and once jittered (the default); B draws 20 k per region.
+# A-jitter and B walk both the region-aware probe_walk and the paper's paper_walk, side by side.
 experiments: venv
 	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 5 --jitter 0 --workers $(WORKERS) --out runs/experiments/A --force
-	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 20 --jitter 0.02 --workers $(WORKERS) --out runs/experiments/A-jitter --force
-	$(VENV)/bin/bt-probe experiment B --backend pybullet --runs 20 --workers $(WORKERS) --out runs/experiments/B --force
+	$(VENV)/bin/bt-probe experiment A --backend pybullet --runs 20 --jitter 0.02 --tree probe_walk,paper_walk --workers $(WORKERS) --out runs/experiments/A-jitter --force
+	$(VENV)/bin/bt-probe experiment B --backend pybullet --runs 20 --tree probe_walk,paper_walk --workers $(WORKERS) --out runs/experiments/B --force
 	$(VENV)/bin/bt-probe experiment C --backend pybullet --runs 5 --workers $(WORKERS) --out runs/experiments/C --force
 
 # The shipped walk over random terrain (docs/experiments/random.md): 1,000 kinematic and 100

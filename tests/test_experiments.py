@@ -423,6 +423,51 @@ def test_unknown_experiment(tmp_path: Path) -> None:
         run_experiment("D", SHORT, tmp_path)
 
 
+# -- several trees side by side -----------------------------------------------------------------
+
+
+def _b_summary(tree: str, success: dict[str, tuple[int, int]]) -> dict:
+    regions = {
+        r: {"success": ok, "runs": n, "fell_through": n - ok} for r, (ok, n) in success.items()
+    }
+    return {"experiment": "B", "backend": "pybullet", "tree": tree, "regions": regions}
+
+
+def test_side_by_side_puts_each_tree_in_its_own_column() -> None:
+    from bt_probe.run.experiments.side_by_side import headline, side_by_side
+
+    region = _b_summary("probe_walk", {"I": (20, 20), "II": (19, 20), "III": (20, 20)})
+    paper = _b_summary("paper_walk", {"II": (7, 20)})
+    md = side_by_side([("probe_walk", region), ("paper_walk", paper)])
+    assert md[2] == "| | probe_walk | paper_walk | paper |"
+    assert "| region II: success | 19/20 | 7/20 | 1/5 |" in md
+    assert "| region I: success | 20/20 | – | 5/5 |" in md  # the paper walk did not walk I
+    assert "| region II: a leg fell through | 1 | 13 |  |" in md
+    assert dict(headline(region))["region III: success"] == "20/20"
+    with pytest.raises(RunError, match="one experiment at a time"):
+        side_by_side([("a", region), ("b", {"experiment": "A"})])
+    with pytest.raises(RunError, match="not an experiment summary"):
+        headline({"experiment": "D"})
+
+
+def test_experiment_with_two_trees_writes_both_and_the_comparison(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "A"
+    argv = ["experiment", "A", "--runs", "1", "--tree", "probe_walk,paper_walk", "--out", str(out)]
+    assert main(argv) == 0
+    for tree in ("probe_walk", "paper_walk"):
+        summary, _ = _read(out / tree)
+        assert summary["tree"] == tree and summary["crossed"] == 1
+    top, md = _read(out)
+    assert top["trees"] == {t: f"{t}/summary.json" for t in ("probe_walk", "paper_walk")}
+    assert "| crossed | 1/1 | 1/1 | 5/5 |" in md
+    times = next(line for line in md.splitlines() if line.startswith("| mean crossing time"))
+    region_s, paper_s = (float(c.strip().rstrip(" s")) for c in times.split("|")[2:4])
+    assert region_s > paper_s  # the region-aware walk tests more spots
+    assert "probe_walk: [probe_walk/summary.md](probe_walk/summary.md)" in md
+    assert main([*argv[:5], "probe_walk,x/probe_walk.xml", "--out", str(tmp_path / "b")]) == 2
+    assert "two trees would share a directory" in capsys.readouterr().err
+
+
 # -- determinism on PyBullet ---------------------------------------------------------------------
 
 

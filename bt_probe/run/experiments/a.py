@@ -67,6 +67,7 @@ def experiment_a(
     summary: dict[str, Any] = {
         "experiment": "A",
         "backend": s.backend,
+        "tree": s.tree,
         "runs": s.runs,
         "jitter_m": jitter,
         "seed": s.seed,
@@ -226,4 +227,5 @@ def _row_a(label: str, r: RunResult) -> dict[str, Any]:
         "mean_margin_m": r.mean_stability_margin_m,
         "min_margin_m": r.min_stability_margin_m,
         "alerts": len(r.alerts),
+        "sim_time_s": r.sim_time_s,
     }

@@ -150,6 +150,7 @@ def experiment_b(
     summary = {
         "experiment": "B",
         "backend": s.backend,
+        "tree": s.tree,
         "runs_per_region": s.runs,
         "seed": s.seed,
         "regions": per_region,

@@ -81,6 +81,7 @@ def experiment_c(s: Settings, out: Path, progress: Progress | None = None) -> di
     summary = {
         "experiment": "C",
         "backend": s.backend,
+        "tree": s.tree,
         "runs_per_combination": s.runs,
         "seed": s.seed,
         "table": table,
