@@ -22,12 +22,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from bt_probe.model.foot_contact import EDGE_CATCH
 from bt_probe.model.kinematics import leg_kinematics
 from bt_probe.model.leg_set import leg_set
 from bt_probe.model.materials import Material
 from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription
 from bt_probe.model.testbed import Testbed
+from bt_probe.model.urdf import FOOT_RADIUS
 from bt_probe.robot.backend import BackendOption, Capability, CollapseEvent, Sensing, Truth
 from bt_probe.walk.force_model import equilibrium_loads
 from bt_probe.walk.geometry import HULL_REL_TOL
@@ -40,6 +42,8 @@ STAND_TIME = 0.25
 #: A foot that went down by more than this over the last period was being pushed into the
 #: ground (probing) when its patch gave way; the PyBullet backend's rule (m).
 PROBING_STEP = 1e-4
+#: Solves per period at most while a foot on an edge changes which contacts carry it.
+MODE_PASSES = 3
 
 
 class KinematicBackend:
@@ -67,6 +71,7 @@ class KinematicBackend:
         self.fell: str | None = None
         self.loads = np.zeros(0)
         self._last_z: np.ndarray | None = None
+        self._compression: np.ndarray | None = None
         self._region_arrays_for: Testbed | None = None
         self._region_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -125,25 +130,50 @@ class KinematicBackend:
         self._last_z = feet[:, 2].copy()
         n = len(feet)
         region, solid, k = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
+        offset, edge_region, edge = np.empty(n), np.empty(n, dtype=np.int64), np.empty((n, 2))
+        mode = np.empty(n, dtype=np.int64)
+        centre_load, edge_load = np.empty(n), np.empty(n)
         bounds, region_k, strength = self._regions()
         tb = self.testbed
-        contact.ground(
-            feet, bounds, self.collapsed, region_k, tb.surface.stiffness, tb.length,
-            tb.width / 2.0, self.leg_k, region, solid, k,
-        )  # fmt: skip
+        catch = EDGE_CATCH
         com = self.com_xy()
         cx, cy = com.tolist()
         weight = self.robot.weight
         loads = np.empty(n)
+        # which contacts a foot on an edge loads depends on how far it is squeezed, which the
+        # solve gives: start from the last period's, solve again until no foot changes
+        compression = self._compression if self._compression is not None else -feet[:, 2]
         for _ in range(len(tb.regions) + 1):
-            if not contact.spring_split(feet, k, solid, cx, cy, weight, loads):
-                xy, depth = feet[:, :2], -feet[:, 2]
-                loads = _spring_equilibrium(com, xy, k, depth, solid, weight)
-            broke = int(contact.first_breaking(loads, region, self.collapsed, strength))
-            if broke < 0:
+            previous = None
+            for _ in range(MODE_PASSES):
+                contact.ground(
+                    feet, bounds, self.collapsed, region_k, tb.surface.stiffness, tb.length,
+                    tb.width / 2.0, self.leg_k, FOOT_RADIUS, catch, compression, region, solid,
+                    k, offset, edge_region, edge, mode,
+                )  # fmt: skip
+                springs = feet
+                if offset.any():  # a foot on an edge is compressed that much less
+                    springs = feet.copy()
+                    springs[:, 2] += offset
+                if not contact.spring_split(springs, k, solid, cx, cy, weight, loads):
+                    xy, depth = springs[:, :2], -springs[:, 2]
+                    loads = _spring_equilibrium(com, xy, k, depth, solid, weight)
+                compression = np.where(loads > 0.0, loads / k + offset, -feet[:, 2])
+                on_edge = (edge[:, 1] > 0.0) & (mode != contact.EDGE)
+                if not on_edge.any() or (previous is not None and np.array_equal(mode, previous)):
+                    break  # no foot's contacts depend on how far it is squeezed, or none changed
+                previous = mode.copy()
+            contact.region_loads(
+                loads, region_k, tb.surface.stiffness, self.leg_k, region, edge, mode,
+                centre_load, edge_load,
+            )  # fmt: skip
+            foot, broke = contact.first_breaking(
+                centre_load, edge_load, region, edge_region, self.collapsed, strength
+            )
+            if foot < 0:
                 break
-            self._collapse(broke, int(region[broke]), float(loads[broke]), descent)
-            solid[broke] = False
+            self._collapse(int(foot), int(broke), float(loads[foot]), descent)
+        self._compression = compression
         self.loads = loads
         self._check_fall(feet, solid, loads, region)
 
