@@ -1,36 +1,26 @@
 """The foot is a sphere, not a point: what it stands on at a patch's edge, on both backends.
 
 The kinematic robot's contact kernel is checked case by case (`kinematic_contact.ground`);
-then one push at a tile's edge, walked on the kinematic robot and in PyBullet alike, must
-end the same way on both: a foot a few millimetres inside the tile leans on the panel's edge
-and is held, one well inside breaks the tile and goes through.
+then one push at a tile's edge, on the kinematic robot and in PyBullet alike, must end the
+same way on both: a foot 1-3 mm inside the tile shares the push with the panel's corner,
+breaks the tile and stays on the corner; one 6 mm or more inside breaks it and goes through;
+one 2 cm short of it leaves it whole.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
+from tile_rig import FR, FR_X, FR_Y, push_down, stand, tile_testbed
 
 from bt_probe.backends import kinematic_contact as contact
-from bt_probe.backends.kinematic import KinematicBackend
 from bt_probe.model.foot_contact import EDGE_CATCH, edge_drop
-from bt_probe.model.pose import Pose
 from bt_probe.model.robot_description import RobotDescription, load_robot
-from bt_probe.model.testbed import load_testbed
 from bt_probe.model.urdf import FOOT_RADIUS
-from bt_probe.robot.facade import Robot
-from bt_probe.walk.gait import initial_stance
 
-if TYPE_CHECKING:  # not at run time: pytest would try to collect a class Test...
-    from bt_probe.model.testbed import Testbed
-
-FR = 3  # the right front leg, in the hexapod's file order
-FR_X, FR_Y = 0.645, -0.3  # where FR stands in the start stance of `edge_testbed`
 LEG_K = 1.0e4
 
 
@@ -121,63 +111,11 @@ def desc() -> RobotDescription:
     return load_robot("hexapod")
 
 
-def edge_testbed(tmp_path: Path, inside: float) -> Testbed:
-    """Flat wood with a styrofoam tile (8 N, well inside a push's share at its edge) whose
-    near edge is `inside` behind FR's start foot, so that the foot's centre is that far
-    inside the tile."""
-    x0 = FR_X - inside
-    path = tmp_path / "edge.toml"
-    path.write_text(
-        f"""name = "edge"
-length = 1.5
-width = 1.0
-panel_width = 0.09
-height = 0.3
-start = {{ x = 0.42, y = 0.0, yaw = 0.0 }}
-goal_x = 0.95
-
-[[region]]
-name = "tile"
-x = {x0 + 0.04}
-y = {FR_Y}
-size_x = 0.08
-size_y = 0.08
-material = "styrofoam"
-strength_n = 8.0
-""",
-        encoding="utf-8",
-    )
-    return load_testbed(path)
-
-
-def stand(desc: RobotDescription, testbed: Testbed, backend: str) -> Robot:
-    body = Pose(testbed.start_x, testbed.start_y, desc.stance.body_height, testbed.start_yaw)
-    feet = initial_stance(desc, body.xy, body.yaw, desc.gait.default, desc.gait.stance)
-    if backend == "pybullet":
-        from bt_probe.backends.pybullet_sim import PyBulletBackend
-
-        robot = Robot(desc, PyBulletBackend(testbed))
-    else:
-        robot = Robot(desc, KinematicBackend(testbed))
-    robot.start(body, feet)
-    return robot
-
-
-def push_down(robot: Robot, leg: int, depth: float, speed: float = 0.02) -> Iterator[None]:
-    """Drive one foot straight down at `speed` to `depth` below where it stands, then hold."""
-    start = robot.feet[leg].copy()
-    t0 = robot.time
-    while True:
-        robot.set_foot(leg, start - np.array([0.0, 0.0, min(speed * (robot.time - t0), depth)]))
-        robot.apply()
-        robot.step()
-        yield
-
-
 def pushed(desc: RobotDescription, tmp_path: Path, backend: str, inside: float) -> tuple:
     """Push FR 3 cm down for 2.5 s with its centre `inside` the tile: (collapses, the foot's
     true load at the end, the fall)."""
-    robot = stand(desc, edge_testbed(tmp_path, inside), backend)
+    # the tile's near edge `inside` behind the foot; 8 N, well inside a push's share there
+    robot = stand(desc, tile_testbed(tmp_path, x=FR_X - inside + 0.04, strength=8.0), backend)
     try:
         assert robot.feet[FR, :2] == pytest.approx([FR_X, FR_Y], abs=1e-6)
         push = push_down(robot, FR, depth=0.03)

@@ -9,41 +9,29 @@ physical backend.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pybullet as pb
 import pytest
+from tile_rig import FR, push_down, stand, tile_testbed
 
 from bt_probe.backends import pybullet_sim
-from bt_probe.backends.pybullet_sim import PyBulletBackend, platform_pieces
-from bt_probe.model.pose import Pose
+from bt_probe.backends.pybullet_sim import platform_pieces
 from bt_probe.model.robot_description import RobotDescription, load_robot
 from bt_probe.model.testbed import load_testbed
 from bt_probe.robot.facade import Robot
 from bt_probe.run.runner import RunSpec, run
-from bt_probe.walk.gait import initial_stance
 
 if TYPE_CHECKING:  # not imported at run time: pytest would try to collect a class Test...
-    from bt_probe.model.testbed import Testbed
-
-FR = 3  # leg index of the right front foot in the hexapod's file order
+    pass
 
 
 @pytest.fixture(scope="module")
 def desc() -> RobotDescription:
     return load_robot("hexapod")
-
-
-def stand(desc: RobotDescription, testbed: Testbed) -> Robot:
-    """The hexapod standing in its start stance on `testbed`, on a fresh PyBullet backend."""
-    body = Pose(testbed.start_x, testbed.start_y, desc.stance.body_height, testbed.start_yaw)
-    feet = initial_stance(desc, body.xy, body.yaw, desc.gait.default, desc.gait.stance)
-    robot = Robot(desc, PyBulletBackend(testbed))
-    robot.start(body, feet)
-    return robot
 
 
 def estimated_loads(robot: Robot) -> np.ndarray:
@@ -62,43 +50,6 @@ def estimated_loads(robot: Robot) -> np.ndarray:
 def tick(robot: Robot) -> None:
     robot.apply()
     robot.step()
-
-
-def tile_testbed(tmp_path: Path, strength: float, extra: str = "") -> Testbed:
-    """Flat platform with a styrofoam tile of `strength` under FR's start foot (0.645, -0.3)."""
-    path = tmp_path / "tile.toml"
-    path.write_text(
-        f"""name = "tile"
-length = 1.5
-width = 1.0
-panel_width = 0.09
-height = 0.3
-start = {{ x = 0.42, y = 0.0, yaw = 0.0 }}
-goal_x = 0.95
-
-[[region]]
-name = "tile"
-x = 0.645
-y = -0.3
-size_x = 0.08
-size_y = 0.08
-material = "styrofoam"
-strength_n = {strength}
-{extra}""",
-        encoding="utf-8",
-    )
-    return load_testbed(path)
-
-
-def push_down(robot: Robot, leg: int, depth: float, speed: float = 0.02) -> Iterator[None]:
-    """Drive one foot straight down at `speed` to `depth` below where it stands, then hold."""
-    start = robot.feet[leg].copy()
-    t0 = robot.time
-    while True:
-        dz = min(speed * (robot.time - t0), depth)
-        robot.set_foot(leg, start - np.array([0.0, 0.0, dz]))
-        tick(robot)
-        yield
 
 
 # -- standing on flat ---------------------------------------------------------------------------
