@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -90,15 +91,14 @@ def main(args: argparse.Namespace) -> int:
     with atomic.directory(args.out) as tmp:
         summaries = []
         for tree, label in zip(trees, labels, strict=True):
+            prefix = "" if len(trees) == 1 else f"{label}: "
             summaries.append(
                 run_experiment(
                     args.name,
                     replace(settings, tree=tree),
                     tmp / label if len(trees) > 1 else tmp,
                     **jitter,
-                    progress=lambda line, label=label: print(
-                        line if len(trees) == 1 else f"{label}: {line}", file=sys.stderr, flush=True
-                    ),
+                    progress=partial(_progress, prefix),
                     regions=regions,
                 )
             )
@@ -107,6 +107,10 @@ def main(args: argparse.Namespace) -> int:
     print((args.out / "summary.md").read_text(encoding="utf-8"), end="")
     print(f"summary: {args.out / 'summary.json'}")
     return 0
+
+
+def _progress(prefix: str, line: str) -> None:
+    print(prefix + line, file=sys.stderr, flush=True)
 
 
 def write_side_by_side(out: Path, labelled: list[tuple[str, dict[str, Any]]]) -> None:
