@@ -21,7 +21,9 @@ the machine's load falls on both alike. For each version it measures:
   physics steps (`overhead`), and the walk's stepping loop over its own commands replayed open
   loop on a fresh backend (`overhead_over_replay`: the same steps and motions, no controller).
 
-It writes bench/results/speed.json and prints the ratios (baseline / current for times).
+It writes bench/results/speed.json and prints the ratios (baseline / current for times); the
+parts not measured this time are kept from the last run against the same baseline, and each
+part names the commit it was measured at.
 Benches never assert times.
 """
 
@@ -68,6 +70,19 @@ def measure(site: Path, part: str, repeats: int) -> dict[str, Any]:
     return json.loads(line.removeprefix("RESULT "))
 
 
+def earlier_result(baseline: str) -> dict[str, Any]:
+    """The last speed.json against the same baseline, whose parts not measured now are kept
+    (each part says at which commit it was measured); a fresh one otherwise."""
+    path = BENCH / "results" / "speed.json"
+    try:
+        earlier = json.loads(path.read_text(encoding="utf-8"))
+    except (FileNotFoundError, json.JSONDecodeError):
+        earlier = {}
+    if earlier.get("baseline") != baseline or not isinstance(earlier.get("parts"), dict):
+        earlier = {"parts": {}}
+    return {"baseline": baseline, "parts": dict(earlier["parts"])}
+
+
 def main() -> dict[str, Any]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", required=True, help="the commit to compare with")
@@ -97,9 +112,13 @@ def main() -> dict[str, Any]:
                         print(f"{part} {name} done", file=sys.stderr, flush=True)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_src)], cwd=ROOT)
-    result: dict[str, Any] = {"baseline": args.baseline, "machine": machine(), "parts": {}}
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
+    result = earlier_result(args.baseline)
+    result["machine"] = machine()
     for part, by in runs.items():
-        result["parts"][part] = summarise(part, by)
+        result["parts"][part] = {**summarise(part, by), "measured_at": commit}
     path = write_result("speed", result)
     print(json.dumps(result["parts"], indent=2))
     print(f"-> {path}")
