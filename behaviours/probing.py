@@ -152,7 +152,7 @@ def push(
                 and r.time - t_peak >= m.probe_plateau_time
             )
             if at_force or levelled or r.feet[index, 2] <= bottom:
-                t_hold = r.time
+                t_hold = profile.hold_start = r.time
             else:
                 # the backend's own period, which may differ from the nominal one
                 step = m.probe_speed * max(r.time - t_last, 0.0)

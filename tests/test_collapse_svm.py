@@ -376,6 +376,35 @@ def test_give_way_finds_a_push_caught_by_an_edge() -> None:
     assert not gave_way(profile([2.0, 10.0, 20.0, 30.0, 28.0, 26.0, 25.0]))
 
 
+def test_give_way_finds_a_dip_while_the_foot_is_still_driven_down() -> None:
+    """PyBullet, experiment B region I (k = 29.6 cm, seed 5): FR's push 4 mm inside a balsa
+    patch; the patch broke at 37.3 N while the panel's corner held the foot. The dip (8 %)
+    came while the foot was still going down; the 6 % sag when it stopped is no give-way."""
+    from bt_probe.collapse.give_way import gave_way
+    from bt_probe.collapse.profile import ProbeProfile
+
+    force = [2.79, 8.45, 11.06, 13.26, 15.28, 17.38, 18.98, 20.96, 22.77, 24.53, 26.05,
+             27.93, 29.67, 31.37, 33.07, 34.79, 37.33, 34.37, 36.35, 39.19, 40.67, 41.69,
+             42.72, 43.68, 41.04, 41.29, 41.31, 41.2, 41.32, 41.29]  # fmt: skip
+    hold_at = force.index(43.68)
+
+    def profile(samples: list[float], hold: int | None) -> ProbeProfile:
+        p = ProbeProfile()
+        for k, f in enumerate(samples):
+            p.add(0.02 * k, f, 0.0004 * k)
+        p.hold_start = None if hold is None else 0.02 * hold
+        return p
+
+    assert gave_way(profile(force, hold_at))
+    # the same push on sound ground: no break, the sag at the hold only
+    sound = [*force[:16], 36.5, 38.2, 39.9, 41.6, 43.3, 43.68, 41.04, 41.29, 41.31, 41.2]
+    assert not gave_way(profile(sound, sound.index(43.68)))
+    # without knowing when the hold began, only the old rule speaks: an 8 % dip is not a halving
+    assert not gave_way(profile(force, None))
+    # a dip after the foot stopped is the hold's sag, however placed
+    assert not gave_way(profile(force, force.index(37.33) - 1))
+
+
 def test_give_way_holds_for_every_shipped_sound_probe_it_can_see() -> None:
     """No sound probe of a kinematic walk on flat ground gives way (PyBullet's walks are
     checked by the PyBullet tests)."""

@@ -84,13 +84,12 @@ def test_double_collapse_paper_walk_detects_both_collapses(walk):
     assert collapsed == ["primary", "alternative"]
 
 
-def test_double_collapse_region_walk_rejects_both_footholds(walk):
+def test_double_collapse_region_walk_detects_both_collapses(walk):
     """Each patch's near edge lies exactly under the region-aware walk's rearmost spot. The
     sphere foot there leans on the panel's corner as well: on the first patch the push holds
     and the middle spot breaks the patch; on the second the push's share breaks the patch
-    while the corner holds the foot, the force dips by that share only, and the probe reads
-    held (docs/region-probing.md). The next spot finds the hole, so both footholds are
-    rejected and the walk stops where it stands."""
+    while the corner holds the foot, and the force dips as the foot is still driven down,
+    which the give-way rule calls a collapse. Both footholds are rejected; the walk stops."""
     result, record = walk("double-collapse", tree="probe_walk")
     assert result["outcome"] == "stopped", record["reason"]
     assert result["alerts"] == []
@@ -98,14 +97,10 @@ def test_double_collapse_region_walk_rejects_both_footholds(walk):
     assert [(p["foothold"], p["behind_m"], p["outcome"]) for p in probes] == [
         ("primary", 0.04, "held"),
         ("primary", 0.02, "collapsed"),
-        ("alternative", 0.04, "held"),
-        ("alternative", 0.02, "collapsed"),
+        ("alternative", 0.04, "collapsed"),
     ]
-    assert probes[3]["detector"].endswith("+no-ground")  # the hole the held push left
-    first, second = record["collapses"]
-    assert probes[1]["t_start"] <= first["time"] <= probes[1]["t_end"]  # found by its probe
-    assert probes[2]["t_start"] <= second["time"] <= probes[2]["t_end"]  # under the held one
-    assert (result["collapses_encountered"], result["collapses_detected"]) == (2, 1)
+    assert probes[2]["detector"].endswith("+give-way")
+    assert result["collapses_encountered"] == result["collapses_detected"] == 2
 
 
 def test_flat_crosses_without_a_collapse(walk):

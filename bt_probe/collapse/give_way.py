@@ -3,10 +3,20 @@
 A foot that lands across a patch's edge breaks the patch and comes to rest on the sound
 ground beside it: the force rises, falls as the patch gives way, and rises again on the edge.
 The four features (peak force, displacements, end force) of such a push look like a sound
-one's, so the SVM calls it held. This rule looks at the force over time instead: after the
-foot touched, the force fell below `GIVE_WAY_FRACTION` of the largest force so far, once that
-was at least `GIVE_WAY_MIN_PEAK`. A push on sound ground rises and holds; nothing makes its
-force halve.
+one's, so the SVM calls it held. This rule looks at the force over time instead, and finds
+either of two things:
+
+- after the foot touched, the force fell below `GIVE_WAY_FRACTION` of the largest force so
+  far, once that was at least `GIVE_WAY_MIN_PEAK`: the patch gave way and the foot dropped
+  before the edge caught it;
+- while the foot was still being driven down (before `ProbeProfile.hold_start`), the force
+  fell from one sample to the next by more than `PUSH_DROP_FRACTION` of the largest force so
+  far, once that was at least `PUSH_DROP_MIN_PEAK`: a patch under part of the foot broke
+  while the edge's corner held the rest (a sphere foot a few millimetres inside a patch).
+
+On sound ground a push rises as long as the foot is driven down (PyBullet: one-sample dips of
+2 % at most), and nothing makes its force halve; it sags by about 6 % only once the foot
+stops, at the hold, which the second rule does not look at.
 """
 
 from __future__ import annotations
@@ -17,13 +27,30 @@ from bt_probe.collapse.profile import ProbeProfile
 GIVE_WAY_FRACTION = 0.5
 #: ... once the peak was at least this (N), well above the first touch's noise.
 GIVE_WAY_MIN_PEAK = 5.0
+#: While the foot is driven down, a one-sample fall of more than this fraction of the running
+#: peak: part of the ground under it broke (PyBullet's sound pushes dip 2 % at most; a balsa
+#: patch breaking 4 mm inside its edge, 8 %).
+PUSH_DROP_FRACTION = 0.05
+#: ... once the peak was at least this (N): a first touch wobbles by more.
+PUSH_DROP_MIN_PEAK = 10.0
 
 
 def gave_way(profile: ProbeProfile) -> bool:
     """Whether the ground gave way under the push at some moment, whatever came after."""
     peak = 0.0
-    for f in profile.force:
+    pushing_until = profile.hold_start
+    previous: float | None = None
+    for t, f in zip(profile.time, profile.force, strict=True):
         if peak >= GIVE_WAY_MIN_PEAK and f < GIVE_WAY_FRACTION * peak:
             return True
+        pushing = pushing_until is not None and t <= pushing_until
+        if (
+            pushing
+            and previous is not None
+            and peak >= PUSH_DROP_MIN_PEAK
+            and previous - f > PUSH_DROP_FRACTION * peak
+        ):
+            return True
         peak = max(peak, f)
+        previous = f
     return False
