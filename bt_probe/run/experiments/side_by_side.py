@@ -8,9 +8,7 @@ column per tree, the paper's beside them.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from bt_probe.errors import RunError
@@ -101,16 +99,3 @@ def side_by_side(labelled: Sequence[tuple[str, dict[str, Any]]]) -> list[str]:
         cells = [h.get(what, "–") for _, h in heads]
         md.append(f"| {what} | " + " | ".join(cells) + f" | {paper.get(what, '')} |")
     return md
-
-
-def read_summary(directory: Path) -> dict[str, Any]:
-    """DIR/summary.json of a finished experiment."""
-    path = directory / "summary.json"
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RunError(
-            f"{path}: no experiment summary here (is the experiment finished?)"
-        ) from None
-    except json.JSONDecodeError as e:
-        raise RunError(f"{path}: line {e.lineno}: not JSON ({e.msg})") from None
