@@ -129,7 +129,7 @@ def test_a_local_cluster_campaign_writes_every_run_and_a_summary(local_campaign:
     assert sum(outcomes.values()) == 4
     for d in (local_campaign / "runs").iterdir():
         assert {p.name for p in d.iterdir()} == {
-            "result.json", "record.json", "ticks.json", "testbed.toml"
+            "result.json", "record.json", "ticks.json", "series.npz", "testbed.toml"
         }  # fmt: skip
         # the terrain beside its run is a testbed file the run can be walked on again
         walked_on = json.loads((d / "result.json").read_text())["testbed"]

@@ -51,7 +51,9 @@ def test_python_api_example_runs_as_written(tmp_path: Path) -> None:
     ]
     assert [line.split()[5] for line in lines[1:4]] == ["held", "collapsed", "collapsed"]
     written = Path(lines[-1].removeprefix("written to "))
-    assert sorted(p.name for p in written.iterdir()) == ["record.json", "result.json", "ticks.json"]
+    assert sorted(p.name for p in written.iterdir()) == [
+        "record.json", "result.json", "series.npz", "ticks.json"
+    ]  # fmt: skip
 
 
 def test_import_is_light_and_every_public_name_resolves() -> None:

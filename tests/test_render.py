@@ -12,7 +12,7 @@ import pytest
 
 from bt_probe.bt.render import RenderError, render_file
 from bt_probe.files import resources
-from bt_probe.run.result import write_run
+from bt_probe.run.result import run_files, write_run
 from bt_probe.run.runner import RunSpec, run
 
 TREES = resources.shipped_names("trees")
@@ -49,11 +49,9 @@ def test_dot_and_text_name_every_node(tree: str, tmp_path: Path) -> None:
 @needs_dot
 def test_status_png_of_a_real_run(tmp_path: Path) -> None:
     result, record = run(RunSpec(tree="probe_walk", testbed="double-collapse"), progress=False)
-    ticks = record.pop("ticks")
+    ticks = record["ticks"]
     run_dir = tmp_path / "run"
-    write_run(
-        run_dir, {"result.json": result.to_dict(), "record.json": record, "ticks.json": ticks}
-    )
+    write_run(run_dir, run_files(result.to_dict(), record))
     statuses = ticks["statuses"]
     # The last tick: StopOnSecondCollapse has just failed, so the walk fails.
     dot = render_file("probe_walk", None, "dot", status_dir=run_dir)

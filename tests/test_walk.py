@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 import pytest
 
 from bt_probe.run.runner import RunSpec, run
@@ -140,7 +141,14 @@ def test_same_spec_same_result(walk):
     first = {k: v for k, v in first.items() if k != "wall_time_s"}
     again = {k: v for k, v in again.items() if k != "wall_time_s"}
     assert again == first
-    assert record == first_record
+    per_tick = ("ticks", "series")
+    assert {k: v for k, v in record.items() if k not in per_tick} == {
+        k: v for k, v in first_record.items() if k not in per_tick
+    }
+    assert record["ticks"] == first_record["ticks"]
+    assert record["series"].keys() == first_record["series"].keys()
+    for name, column in record["series"].items():
+        np.testing.assert_array_equal(column, first_record["series"][name], err_msg=name)
 
 
 @pytest.mark.parametrize(

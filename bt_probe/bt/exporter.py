@@ -19,7 +19,7 @@ import py_trees
 
 from bt_probe.bt.loader import SubTreeNode, type_name
 from bt_probe.bt.ports import REQUIRED
-from bt_probe.bt.registry import Registry
+from bt_probe.bt.registry import NodeType, Registry
 
 _INDENT = "  "
 
@@ -121,29 +121,33 @@ def palette_xml(registry: Registry) -> str:
     for nt in sorted(registry, key=lambda t: (t.kind, t.name)):
         if nt.description:
             lines.append(f"{_INDENT * 2}<!-- {nt.name}: {_comment(nt.description)} -->")
-        head = f"{_INDENT * 2}<{nt.kind} ID={quoteattr(nt.name)}"
-        if not nt.ports:
-            lines.append(head + "/>")
-            continue
-        lines.append(head + ">")
-        for p in nt.ports:
-            pairs = [("name", p.name), ("type", type_name(p.type))]
-            if p.default is not REQUIRED:
-                d = p.default
-                pairs.append(
-                    ("default", ("true" if d else "false") if isinstance(d, bool) else str(d))
-                )
-            tag = f"{p.direction}_port"
-            desc = " ".join(p.description.split())
-            if p.choices:
-                desc += (
-                    (" " if desc else "")
-                    + "(one of: "
-                    + ", ".join(str(c) or '""' for c in p.choices)
-                    + ")"
-                )
-            desc = escape(desc)
-            lines.append(f"{_INDENT * 3}<{tag}{_attrs(pairs)}>{desc}</{tag}>")
-        lines.append(f"{_INDENT * 2}</{nt.kind}>")
+        lines += model_lines(nt, 2)
     lines += [f"{_INDENT}</TreeNodesModel>", "</root>"]
     return "\n".join(lines) + "\n"
+
+
+def model_lines(nt: NodeType, depth: int) -> list[str]:
+    """One node's TreeNodesModel entry, `<Kind ID>` with a `<direction_port>` per port, as
+    BT.CPP's addNodeModelToXML writes it (palettes, and the .btlog's tree)."""
+    pad = _INDENT * depth
+    head = f"{pad}<{nt.kind} ID={quoteattr(nt.name)}"
+    if not nt.ports:
+        return [head + "/>"]
+    lines = [head + ">"]
+    for p in nt.ports:
+        pairs = [("name", p.name), ("type", type_name(p.type))]
+        if p.default is not REQUIRED:
+            d = p.default
+            pairs.append(("default", ("true" if d else "false") if isinstance(d, bool) else str(d)))
+        tag = f"{p.direction}_port"
+        desc = " ".join(p.description.split())
+        if p.choices:
+            desc += (
+                (" " if desc else "")
+                + "(one of: "
+                + ", ".join(str(c) or '""' for c in p.choices)
+                + ")"
+            )
+        lines.append(f"{pad}{_INDENT}<{tag}{_attrs(pairs)}>{escape(desc)}</{tag}>")
+    lines.append(f"{pad}</{nt.kind}>")
+    return lines

@@ -10,6 +10,7 @@ import json
 import sys
 
 from bt_probe.cli import common
+from bt_probe.errors import BtProbeError
 from bt_probe.files import atomic
 
 
@@ -52,6 +53,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", action="store_true", help="print result.json to stdout")
     p.add_argument(
+        "--btlog",
+        metavar="FILE",
+        default=None,
+        help="also write the walk as a Groot2 replay file (FILE.btlog; see export-btlog)",
+    )
+    p.add_argument(
         "--dry-run",
         action="store_true",
         help="check the hardware (servo backend: every servo), write nothing, do not walk; "
@@ -61,7 +68,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from bt_probe.run.result import write_run
+    from bt_probe.run.result import run_files, write_run
     from bt_probe.run.runner import RunSpec, dry_run, run, summary_line
 
     spec = RunSpec(
@@ -75,6 +82,8 @@ def main(args: argparse.Namespace) -> int:
         stance=args.stance,
         backend_options=common.backend_options(args),
     )
+    if args.btlog and not args.btlog.endswith(".btlog"):
+        raise BtProbeError(f"--btlog {args.btlog}: a Groot2 log must end in .btlog")
     if args.dry_run:
         ready, report = dry_run(spec)
         print(report)
@@ -82,10 +91,13 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or common.default_run_dir(args.tree, str(args.testbed))
     atomic.claim_dir(out, "result.json", "run", force=args.force)
     result, record = run(spec, progress=args.progress)
-    ticks = record.pop("ticks")
-    path = write_run(
-        out, {"result.json": result.to_dict(), "record.json": record, "ticks.json": ticks}
-    )
+    path = write_run(out, run_files(result.to_dict(), record))
+    record = {k: v for k, v in record.items() if k not in ("ticks", "series")}
+    if args.btlog:
+        from bt_probe.run.btlog_export import export_btlog
+
+        log, n = export_btlog(out, args.btlog)
+        print(f"{n} transitions -> {log}")
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
     print(summary_line(result, record, path))

@@ -96,10 +96,15 @@ class LegSet:
         """Per leg, the calibrated joint torque (gain * tau + offset, N·m) of largest magnitude
         against its joint's effort limit, and that limit: measured `tau` checked for the
         over-torque alert."""
-        torque = np.abs(self.gain * self._stack(tau) + self.offset)
+        torque = self.calibrated_torques(tau)
         worst = np.argmax(torque / self.effort, axis=1)
         rows = np.arange(self.n)
         return torque[rows, worst], self.effort[rows, worst]
+
+    def calibrated_torques(self, tau: Sequence[np.ndarray]) -> np.ndarray:
+        """|gain * tau + offset| (N·m, legs x joints, padding 0): measured torques as the
+        joints' effort limits are stated."""
+        return np.abs(self.gain * self._stack(tau) + self.offset)
 
     def centre_of_mass(self, q: Sequence[np.ndarray], body_mass: float) -> np.ndarray:
         """The whole robot's centre of mass (3, body frame): the body's mass at the body

@@ -25,7 +25,7 @@ from bt_probe.files.toml_check import Table
 from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
 from bt_probe.run.falls import explain_fall
-from bt_probe.run.result import write_run
+from bt_probe.run.result import run_files, write_run
 from bt_probe.run.terrains import Terrain, TerrainParameters, terrain_set
 
 RUNS = "runs"
@@ -142,12 +142,10 @@ def walk_task(task: dict[str, Any]) -> dict[str, Any]:
         result, record = run(spec, progress=False)
     except BtProbeError as e:  # a user's mistake (a broken testbed file): the run's error
         return {"id": task["id"], "error": str(e)}
-    ticks = record.pop("ticks")
     return {
         "id": task["id"],
         "result": result.to_dict(),
         "record": record,
-        "ticks": ticks,
         "task_wall_s": round(time.perf_counter() - t0, 3),
     }
 
@@ -227,11 +225,7 @@ def _keep(
         failures[task["id"]] = str(answer) if isinstance(answer, TaskError) else answer["error"]
         progress.failures += 1
     else:
-        files: dict[str, Any] = {
-            "result.json": answer["result"],
-            "record.json": answer["record"],
-            "ticks.json": answer["ticks"],
-        }
+        files = run_files(answer["result"], answer["record"])
         if doc:
             files["testbed.toml"] = testbed_toml(doc, "bt-probe campaign")
         write_run(runs / task["id"], files)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from bt_probe.files import atomic
+from bt_probe.run.series import save_series
 
 OUTCOMES = ("crossed", "stopped", "fell", "timeout", "fault")
 
@@ -54,13 +55,30 @@ class RunResult:
         return cls(**fields)
 
 
+def run_files(result: dict[str, Any], record: dict[str, Any]) -> dict[str, Any]:
+    """A run directory's files from a result and the runner's record, whose per-tick parts
+    ("ticks", "series") become ticks.json and series.npz beside record.json."""
+    record = dict(record)
+    ticks, series = record.pop("ticks", None), record.pop("series", None)
+    files: dict[str, Any] = {"result.json": result, "record.json": record}
+    if ticks is not None:
+        files["ticks.json"] = ticks
+    if series is not None:
+        files["series.npz"] = series
+    return files
+
+
 def write_run(out: Path, files: dict[str, Any]) -> Path:
     """Write `files` into `out` at once: into a sibling temporary directory first, then
     swapped in, so a crash never leaves a half-written run. A `.json` name gets its data as
-    JSON; any other name (a testbed's TOML beside the run) gets its text as it is."""
+    JSON, a `.npz` name its arrays (`series.save_series`); any other name (a testbed's TOML
+    beside the run) gets its text as it is."""
     atomic.claim_dir(out, "result.json", "run", force=True)  # never a directory of other things
     with atomic.directory(out) as tmp:
         for name, data in files.items():
+            if name.endswith(".npz"):
+                save_series(tmp / name, data)
+                continue
             text = atomic.json_text(data) if name.endswith(".json") else str(data)
             (tmp / name).write_text(text, encoding="utf-8")
     return out / "result.json"

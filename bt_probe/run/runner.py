@@ -12,7 +12,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ from bt_probe.robot.backend import (
 )
 from bt_probe.robot.facade import Robot
 from bt_probe.run.result import Alert, RunResult
+from bt_probe.run.series import SeriesRecorder
 from bt_probe.run.tick import tick
 from bt_probe.walk import blackboard_schema as bb
 from bt_probe.walk.footholds import FootholdLedger
@@ -211,8 +212,11 @@ def run(
     detector: Any = None,
     on_tick: Callable[[Walk], None] | None = None,
     backend_factory: Callable[[Testbed], Backend] | None = None,
+    record_series: bool = True,
 ) -> tuple[RunResult, dict]:
-    """Run one walk to its end. Returns the result and a detailed record for the run dir.
+    """Run one walk to its end. Returns the result and a detailed record for the run dir:
+    the record's "ticks" (ticks.json) and, with `record_series`, "series" (series.npz,
+    `bt_probe.run.series`) are the per-tick parts, for the caller to take out.
 
     `on_tick(walk)` is called after every backend step (checks and experiments that watch
     the walk as it goes, e.g. the force estimate against ground truth). `backend_factory`
@@ -237,9 +241,10 @@ def run(
     limits_by_leg = ledger.limits
     names = list(robot.names)
     ik_limits = np.full(robot.n, IK_TOLERANCE)
+    series = _series_recorder(walk) if record_series else None
     try:
         while True:
-            t = robot.time  # when this period's commands go out
+            t = t_tick = robot.time  # when this period's commands go out
             tick(tree, robot)
             tick_statuses.append("".join([_LETTER[n.status] for n in nodes]))
             bad = robot.ik_error > IK_TOLERANCE
@@ -255,9 +260,13 @@ def run(
                 over = torque >= OVER_TORQUE_AT * effort
                 alerts.check_legs("over_torque", names, over, t, torque, effort)
             stance = np.flatnonzero(robot.stance)
+            margin = math.nan
             if len(stance) >= 3:
-                margins.append(stability_margin(robot.body.xy, robot.feet[stance, :2]))
+                margin = stability_margin(robot.body.xy, robot.feet[stance, :2])
+                margins.append(margin)
             truth = ground_truth(walk.backend)
+            if series is not None:
+                series.tick(walk, t_tick, margin, lim, truth)
             if truth is not None and truth.fell:
                 alerts.check("fall", None, True, t)
                 outcome, reason = "fell", truth.fell
@@ -340,7 +349,62 @@ def run(
         "nodes": [n.name for n in nodes],
         "statuses": tick_statuses,
     }
+    if series is not None:
+        record["series"] = series.recorder.arrays()
     return result, record
+
+
+class _TickSeries:
+    """Feeds a SeriesRecorder from the walk after each tick (`bt_probe.run.series`)."""
+
+    def __init__(self, walk: Walk, recorder: SeriesRecorder) -> None:
+        self.recorder = recorder
+        self._paths: dict[int, int] = {}
+        self._mass = walk.desc.body.mass
+        self._no_truth = np.full(walk.robot.n, np.nan)
+        self._no_torque = np.full(recorder.effort.shape, np.nan)
+
+    def node_index(self, tree: py_trees.trees.BehaviourTree) -> int:
+        """The path-table index of the deepest running node."""
+        tip = tree.root.tip()
+        if tip is None:
+            return 0
+        index = self._paths.get(id(tip))
+        if index is None:
+            names = []
+            node: Any = tip
+            while node is not None:
+                names.append(node.name)
+                node = node.parent
+            index = self._paths[id(tip)] = self.recorder.path_index("/".join(reversed(names)))
+        return index
+
+    def tick(
+        self, walk: Walk, t: float, margin: float, limits: np.ndarray, truth: Truth | None
+    ) -> None:
+        r = walk.robot
+        b = r.body
+        true = truth.foot_loads if truth is not None and truth.foot_loads is not None else None
+        tau = None if r.sensed is None else r.leg_set.calibrated_torques(r.sensed.tau)
+        self.recorder.add(
+            t=t,
+            body=(b.x, b.y, b.z, b.yaw),
+            com=b.to_world(r.leg_set.centre_of_mass(r.q, self._mass)),
+            margin=margin,
+            feet=r.feet,
+            stance=r.stance,
+            load=r.loads,
+            limit=limits,
+            true_load=self._no_truth if true is None else true,
+            torque=self._no_torque if tau is None else tau,
+            node=self.node_index(walk.tree),
+        )
+
+
+def _series_recorder(walk: Walk) -> _TickSeries:
+    effort = walk.robot.leg_set.effort
+    recorder = SeriesRecorder(list(walk.robot.names), effort.shape[1], effort)
+    return _TickSeries(walk, recorder)
 
 
 def _end_stance(walk: Walk, truth: Truth | None) -> list[dict[str, Any]]:
@@ -446,12 +510,14 @@ def summary_line(result: RunResult, record: dict, path: Path | None = None) -> s
 @dataclass(frozen=True)
 class WalkRun:
     """A finished walk: its result (result.json), record (record.json), per-tick statuses
-    (ticks.json), and the run directory it was written to (None when not written)."""
+    (ticks.json), time series (series.npz, `bt_probe.run.series`), and the run directory it
+    was written to (None when not written)."""
 
     result: RunResult
     record: dict[str, Any]
     ticks: dict[str, Any]
     path: Path | None = None
+    series: dict[str, np.ndarray] | None = None
 
     @property
     def outcome(self) -> str:
@@ -470,13 +536,15 @@ class WalkRun:
     def write(self, out: str | Path, force: bool = False) -> WalkRun:
         """Write the run directory `out` whole (refusing an earlier run unless `force`)."""
         from bt_probe.files import atomic
-        from bt_probe.run.result import write_run
+        from bt_probe.run.result import run_files, write_run
 
         out = Path(out)
         atomic.claim_dir(out, "result.json", "run", force=force)
-        files = {"result.json": self.result.to_dict(), "record.json": self.record}
-        write_run(out, {**files, "ticks.json": self.ticks})
-        return WalkRun(self.result, self.record, self.ticks, out)
+        record = {**self.record, "ticks": self.ticks}
+        if self.series is not None:
+            record["series"] = self.series
+        write_run(out, run_files(self.result.to_dict(), record))
+        return replace(self, path=out)
 
 
 def run_walk(
@@ -514,5 +582,5 @@ def run_walk(
         backend_options=backend_options,
     )
     result, record = run(spec, progress=progress, detector=detector)
-    done = WalkRun(result, record, record.pop("ticks"))
+    done = WalkRun(result, record, record.pop("ticks"), series=record.pop("series", None))
     return done if out is None else done.write(out, force=force)

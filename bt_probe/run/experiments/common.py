@@ -15,7 +15,7 @@ from bt_probe.errors import BtProbeError, RunError
 from bt_probe.files import atomic
 from bt_probe.model.testbed import Testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
-from bt_probe.run.result import RunResult, write_run
+from bt_probe.run.result import RunResult, run_files, write_run
 from bt_probe.run.runner import RunSpec, run
 
 PAPER: dict[str, Any] = {
@@ -77,10 +77,8 @@ def run_all(
             if "error" in answer:
                 raise RunError(f"{label}: {answer['error']}")
             result, record = RunResult.from_dict(answer["result"]), answer["record"]
-            write_run(
-                out / "runs" / f"{i:03d}-{slug(label)}",
-                {"result.json": answer["result"], "record.json": record},
-            )
+            write_run(out / "runs" / f"{i:03d}-{slug(label)}", run_files(answer["result"], record))
+            record = {k: v for k, v in record.items() if k not in ("ticks", "series")}
             results[i] = (label, result, record)
             done += 1
             if progress:
@@ -94,7 +92,6 @@ def walk_spec(spec: RunSpec) -> dict[str, Any]:
         result, record = run(spec, progress=False)
     except BtProbeError as e:
         return {"error": str(e)}
-    record.pop("ticks", None)
     return {"result": result.to_dict(), "record": record}
 
 

@@ -1,0 +1,22 @@
+"""`bt-probe export-btlog RUN`: a recorded run as a Groot2 replay file (.btlog)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = (
+        "Write a run's tree and node transitions in BT.CPP's FileLogger2 format, for Groot2's "
+        "log replay (docs/seeing-a-walk.md)."
+    )
+    p.add_argument("run", help="a run directory (with ticks.json and record.json)")
+    p.add_argument("-o", "--out", default=None, help="the .btlog to write (default RUN/walk.btlog)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from bt_probe.run.btlog_export import export_btlog
+
+    path, n = export_btlog(args.run, args.out)
+    print(f"{n} transitions -> {path}")
+    return 0
