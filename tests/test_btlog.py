@@ -86,40 +86,68 @@ def test_a_real_run_reads_back_and_matches_its_ticks(run_dir: Path) -> None:
     last_tick_us = 1e6 * ticks["period_s"] * (len(ticks["statuses"]) - 1)
     assert max(times) == pytest.approx(last_tick_us, abs=2)
 
-    # replay the log tick by tick against ticks.json. ticks.json has one letter per node in
-    # py_trees' iterate() order (children, then the node); the tree loaded again gives that
-    # order, and its loader-made nodes in depth-first order are uids 1..N.
+    # Replay the log tick by tick against ticks.json, by BT.CPP's rules. ticks.json has one
+    # letter per node in py_trees' iterate() order (children, then the node) and which nodes
+    # each tick ticked; the tree loaded again gives that order, and its loader-made nodes in
+    # depth-first order are uids 1..N.
     root = load_tree(json.loads((run_dir / "record.json").read_text())["tree_file"]).root
     order = list(root.iterate())
     assert [b.name for b in order] == ticks["nodes"]
     nodes = _meta_preorder(root)
     column = {uid: order.index(b) for uid, b in enumerate(nodes, start=1)}
-    parent: dict[int, int | None] = {}
     uid_of = {id(b): uid for uid, b in enumerate(nodes, start=1)}
+    ancestors: dict[int, list[int]] = {}
     for uid, b in enumerate(nodes, start=1):
+        ancestors[uid] = []
         p = b.parent
-        while p is not None and id(p) not in uid_of:
+        while p is not None:
+            if id(p) in uid_of:
+                ancestors[uid].append(uid_of[id(p)])
             p = p.parent
-        parent[uid] = None if p is None else uid_of[id(p)]
-    letter = {"-": 0, "R": 1, "S": 2, "F": 3}
+    name = {"-": 0, "R": 1, "S": 2, "F": 3}
     period_us = 1e6 * ticks["period_s"]
+    by_tick: dict[int, list[tuple[int, int]]] = {}
+    for t, uid, status in got.transitions:
+        by_tick.setdefault(round(t / period_us), []).append((uid, status))
     state = dict.fromkeys(column, 0)
-    i = 0
-    seen_status = set()
-    for k, row in enumerate(ticks["statuses"]):
-        while i < len(got.transitions) and got.transitions[i][0] <= k * period_us + 1:
-            _, uid, status = got.transitions[i]
+    for k, (row, hit) in enumerate(zip(ticks["statuses"], ticks["ticked"], strict=True)):
+        before = dict(state)
+        for uid, status in by_tick.get(k, []):
             state[uid] = status
-            seen_status.add(status)
-            i += 1
-        for uid in sorted(column):  # parents have smaller uids than their children
-            own = letter[row[column[uid]]]
-            p = parent[uid]
-            running_parent = p is None or (letter[row[column[p]]] == 1 and state[p] == 1)
-            want = own if running_parent else 0
-            assert state[uid] == want, (k, uid, nodes[uid - 1].name, row[column[uid]])
-    assert i == len(got.transitions)
-    assert seen_status == {0, 1, 2, 3}
+        logged_now = set(by_tick.get(k, []))
+        for uid, c in column.items():
+            own = name[row[c]]
+            # an ancestor ticked this tick that returned SUCCESS or FAILURE resets it to IDLE
+            reset = any(
+                hit[column[a]] == "x" and name[row[column[a]]] in (2, 3) for a in ancestors[uid]
+            )
+            if hit[c] == "x":
+                if reset:
+                    assert state[uid] == 0, (k, uid)
+                    if own in (2, 3) and before[uid] != own:
+                        assert (uid, own) in logged_now, (k, uid)  # its result, then IDLE
+                else:
+                    assert state[uid] == own, (k, uid, nodes[uid - 1].name)
+            elif reset or (own == 0 and before[uid] == 1):
+                assert state[uid] == 0, (k, uid)  # reset by its parent, or halted
+            else:
+                assert state[uid] == before[uid], (k, uid)  # untouched: keeps what it showed
+    assert sorted(by_tick) == sorted(set(by_tick)) and max(by_tick) < len(ticks["statuses"])
+    assert {s for _, _, s in got.transitions} == {0, 1, 2, 3}
+    # the case BT.CPP and py_trees disagree on: "probe primary" failed, and keeps FAILURE
+    # while its Fallback runs the alternative (py_trees has it INVALID by then)
+    primary = next(u for u, b in enumerate(nodes, start=1) if b.name == "probe primary")
+    alternative = next(u for u, b in enumerate(nodes, start=1) if b.name == "probe alternative")
+    state = dict.fromkeys(column, 0)
+    checked = 0
+    for k in range(len(ticks["statuses"])):
+        for uid, status in by_tick.get(k, []):
+            state[uid] = status
+        if state[alternative] == 1:
+            assert state[primary] == 3, k
+            assert ticks["statuses"][k][column[primary]] == "-"
+            checked += 1
+    assert checked > 10
 
 
 def test_export_btlog_cli_and_its_errors(run_dir: Path, tmp_path: Path) -> None:

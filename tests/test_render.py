@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from bt_probe.bt.render import RenderError, render_file
+from bt_probe.bt.render import STATUS_COLOURS, RenderError, render_file
 from bt_probe.files import resources
 from bt_probe.run.result import run_files, write_run
 from bt_probe.run.runner import RunSpec, run
@@ -96,3 +96,28 @@ def test_groot2_style_file_runs_on_the_kinematic_robot() -> None:
     assert result.outcome == "crossed", record["reason"]
     assert result.collapses_detected == result.collapses_encountered == 3
     assert json.loads(json.dumps(result.to_dict()))["tree"] == str(path)
+
+
+@needs_dot
+def test_a_failed_child_keeps_its_colour_while_its_fallback_runs(tmp_path: Path) -> None:
+    """At a tick where the Fallback is trying the alternative, "probe primary" (which failed
+    earlier in the same activation, and which py_trees has reset to INVALID) is drawn as
+    FAILURE, as Groot2 shows it; blackboard keys are drawn only on request."""
+    result, record = run(RunSpec(tree="probe_walk", testbed="double-collapse"), progress=False)
+    ticks = record["ticks"]
+    run_dir = tmp_path / "run"
+    write_run(run_dir, run_files(result.to_dict(), record))
+    names = ticks["nodes"]
+    primary, alternative = names.index("probe primary"), names.index("probe alternative")
+    k = next(i for i, row in enumerate(ticks["statuses"]) if row[alternative] == "R")
+    assert ticks["statuses"][k][primary] == "-"  # what py_trees itself says
+    dot = render_file("probe_walk", None, "dot", status_dir=run_dir, tick=k)
+    line = next(x for x in dot.splitlines() if "<B>probe primary</B>" in x)
+    assert "FAILURE" in line and STATUS_COLOURS["F"] in line
+    # before the primary's probe had run in this walk, it is not ticked
+    first = next(i for i, row in enumerate(ticks["ticked"]) if row[primary] == "x")
+    dot = render_file("probe_walk", None, "dot", status_dir=run_dir, tick=first - 1)
+    line = next(x for x in dot.splitlines() if "<B>probe primary</B>" in x)
+    assert "not ticked" in line
+    assert "key_" not in dot
+    assert "key_swing_leg" in render_file("probe_walk", None, "dot", keys=True)

@@ -36,6 +36,7 @@ from xml.sax.saxutils import quoteattr
 
 import py_trees
 
+from bt_probe.bt import tick_statuses
 from bt_probe.bt.exporter import model_lines
 from bt_probe.bt.loader import SubTreeNode
 from bt_probe.bt.registry import Registry
@@ -145,45 +146,23 @@ class TreeLog:
 
     def transitions(
         self, order: Sequence[py_trees.behaviour.Behaviour], statuses: Sequence[str],
-        times_us: Sequence[int],
+        ticked: Sequence[str], times_us: Sequence[int],
     ) -> list[tuple[int, int, int]]:  # fmt: skip
-        """(µs, uid, status) for every change of the per-tick `statuses` (one letter per
-        behaviour of `order`, ticks.json's), with BT.CPP's resets to IDLE added."""
-        index = {id(b): i for i, b in enumerate(order)}
-        cols = [index[id(n.behaviour)] for n in self.nodes]
-        pre = self.nodes
-        post = _post_order(self.nodes[0])
-        logged = [IDLE] * (len(self.nodes) + 1)
+        """(µs, uid, status) for the per-tick `statuses` and `ticked` rows (ticks.json's, one
+        letter per behaviour of `order`), as BT.CPP would log them
+        (`tick_statuses.transitions`). Behaviours the loader did not make (none in bt_probe's
+        own trees) are looked through."""
+        uid_of = {id(n.behaviour): n.uid for n in self.nodes}
+        parent = tick_statuses.parents(order)
+        controls = [bool(b.children) for b in order]
         out: list[tuple[int, int, int]] = []
-        for k, row in enumerate(statuses):
-            t = times_us[k]
-            own = [IDLE] + [STATUS_OF_LETTER[row[c]] for c in cols]
-            shown = own[:]
-            for n in pre:  # under a parent that is not running, BT.CPP has the node IDLE
-                p = n.parent
-                if p is not None and (shown[p.uid] != RUNNING or own[p.uid] != RUNNING):
-                    shown[n.uid] = IDLE
-            for n in pre:
-                if shown[n.uid] == RUNNING and logged[n.uid] != RUNNING:
-                    out.append((t, n.uid, RUNNING))
-                    logged[n.uid] = RUNNING
-            for n in post:
-                u = n.uid
-                if shown[u] == IDLE and own[u] in (SUCCESS, FAILURE) and logged[u] != own[u]:
-                    out.append((t, u, own[u]))  # finished this tick, then reset by its parent
-                    logged[u] = own[u]
-                if shown[u] != logged[u]:
-                    out.append((t, u, shown[u]))
-                    logged[u] = shown[u]
+        per_tick = tick_statuses.transitions(statuses, ticked, parent, controls)
+        for t, changes in zip(times_us, per_tick, strict=True):
+            for i, letter in changes:
+                uid = uid_of.get(id(order[i]))
+                if uid is not None:
+                    out.append((t, uid, STATUS_OF_LETTER[letter]))
         return out
-
-
-def _post_order(node: LogNode) -> list[LogNode]:
-    out: list[LogNode] = []
-    for child in node.children:
-        out += _post_order(child)
-    out.append(node)
-    return out
 
 
 def _meta_nodes(node: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
@@ -232,12 +211,15 @@ def write_btlog(
     if names != list(ticks["nodes"]):
         raise ValueError("the tree file no longer matches the run's ticks.json (edited since?)")
     statuses = ticks["statuses"]
+    ticked = ticks.get("ticked")
+    if ticked is None:
+        raise ValueError("recorded before runs kept which nodes each tick ticked; walk it again")
     if times_s is None:
         times_s = [k * float(ticks["period_s"]) for k in range(len(statuses))]
     t0 = times_s[0] if len(times_s) else 0.0
     times_us = [round(1e6 * (t - t0)) for t in times_s]
     log = TreeLog(root, registry)
-    transitions = log.transitions(order, statuses, times_us)
+    transitions = log.transitions(order, statuses, ticked, times_us)
     data = btlog_bytes(log.xml(), start_unix_us, transitions)
     atomic.write_bytes(path, data)
     return len(transitions)

@@ -18,6 +18,7 @@ import py_trees
 from py_trees.behaviour import Behaviour
 
 from bt_probe.bt.ports import blackboard_reference
+from bt_probe.bt.tick_statuses import displayed, parents
 from bt_probe.errors import BtProbeError
 from bt_probe.files import atomic
 
@@ -265,6 +266,10 @@ def run_statuses(root: Behaviour, run_dir: Path, tick: int | None) -> tuple[dict
     index = len(rows) - 1 if tick is None else tick
     if not 0 <= index < len(rows):
         raise RenderError(f"--tick {tick}: the run has ticks 0 to {len(rows) - 1}")
+    ticked = data.get("ticked")
+    if isinstance(ticked, list) and len(ticked) == len(rows):
+        # as BT.CPP shows them: a child keeps its result until its parent's activation ends
+        rows = displayed(rows[: index + 1], ticked[: index + 1], parents(nodes))
     row = rows[index]
     return (
         {node: row[i] for i, node in enumerate(nodes)},
@@ -278,9 +283,10 @@ def render_file(
     fmt: str,
     status_dir: Path | None = None,
     tick: int | None = None,
-    keys: bool = True,
+    keys: bool = False,
 ) -> str | None:
-    """Load a tree file (or shipped tree) and render it, optionally coloured by a run."""
+    """Load a tree file (or shipped tree) and render it, optionally coloured by a run;
+    `keys` adds the blackboard keys as notes (off by default: they crowd a walk tree)."""
     from bt_probe.bt.loader import load_tree
 
     if fmt not in FORMATS:

@@ -53,7 +53,13 @@ def add_render_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument(
         "--tick", type=int, default=None, help="with --status: which tick (default: the last)"
     )
-    r.add_argument("--no-keys", action="store_true", help="leave out blackboard keys")
+    r.add_argument(
+        "--keys",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="draw the blackboard keys as notes joined to the nodes that read and write them "
+        "(default: off; a walk tree's {leg} remappings add a dashed curve per node)",
+    )
 
 
 def validate(args: argparse.Namespace) -> int:
@@ -89,7 +95,7 @@ def render(args: argparse.Namespace) -> int:
 
     fmt = args.format or (args.out.suffix.lstrip(".") if args.out else "text")
     text = render_file(
-        args.tree, args.out, fmt, status_dir=args.status, tick=args.tick, keys=not args.no_keys
+        args.tree, args.out, fmt, status_dir=args.status, tick=args.tick, keys=args.keys
     )
     if text is not None:
         print(text, end="")

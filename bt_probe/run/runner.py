@@ -21,6 +21,7 @@ import py_trees
 from py_trees.common import Status
 
 from bt_probe.bt.loader import load_tree
+from bt_probe.bt.tick_statuses import TickedVisitor
 from bt_probe.errors import Terminated
 from bt_probe.model.kinematics import IK_TOLERANCE
 from bt_probe.model.robot_description import RobotDescription, load_robot
@@ -235,6 +236,9 @@ def run(
     bar = _progress_bar(goal, progress)
     nodes = list(tree.root.iterate())
     tick_statuses: list[str] = []
+    ticked_rows: list[str] = []
+    ticked = TickedVisitor()
+    tree.visitors.append(ticked)
     outcome = "timeout"
     reason = ""
     backend_fault: dict | None = None
@@ -247,6 +251,7 @@ def run(
             t = t_tick = robot.time  # when this period's commands go out
             tick(tree, robot)
             tick_statuses.append("".join([_LETTER[n.status] for n in nodes]))
+            ticked_rows.append(ticked.row(nodes))
             bad = robot.ik_error > IK_TOLERANCE
             alerts.check_legs("workspace", names, bad, t, robot.ik_error, ik_limits)
             if on_tick is not None:
@@ -348,6 +353,7 @@ def run(
         "period_s": getattr(walk.backend, "period", walk.desc.control_period),
         "nodes": [n.name for n in nodes],
         "statuses": tick_statuses,
+        "ticked": ticked_rows,
     }
     if series is not None:
         record["series"] = series.recorder.arrays()
