@@ -9,7 +9,7 @@ OUT    ?= runs/demo
 
 INSTALLED := build/installed
 
-.PHONY: venv sysdeps demo test lint format bench experiments campaigns clean installed lint-imports \
+.PHONY: venv sysdeps browser demo test lint format bench experiments campaigns clean installed lint-imports \
 	typecheck
 
 $(STAMP): pyproject.toml
@@ -22,22 +22,30 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-# graphviz's `dot` draws trees: installed with apt-get where we are root, else one line says so.
-sysdeps:
-	@command -v dot >/dev/null 2>&1 || { \
+# System programs, installed with apt-get where we are root, else one line says what to
+# install: graphviz's `dot` draws trees; Debian's chromium and chromedriver run the report's
+# browser test (nothing downloads a browser).
+APT_NEED = command -v $(1) >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	    echo "make: installing graphviz (dot) with apt-get"; \
-	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq graphviz >/dev/null) \
-	      || { echo "make: apt-get could not install graphviz; install it (it provides dot)"; exit 1; }; \
-	  else echo "make: install graphviz (it provides the dot program), e.g. sudo apt-get install graphviz"; exit 1; fi; }
+	    echo "make: installing $(2) with apt-get"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(2) >/dev/null) \
+	      || { echo "make: apt-get could not install $(2); install it (it provides $(1))"; exit 1; }; \
+	  else echo "make: install $(2) (it provides $(1)), e.g. sudo apt-get install $(2)"; exit 1; fi; }
+
+sysdeps:
+	@$(call APT_NEED,dot,graphviz)
+
+browser:
+	@$(call APT_NEED,chromium,chromium)
+	@$(call APT_NEED,chromedriver,chromium-driver)
 
 demo: venv sysdeps
 	$(VENV)/bin/bt-probe run probe_walk --backend kinematic --testbed experiment-a --seed 0 --out $(OUT) --force
 	@echo "demo: the walk's result is in $(OUT)/result.json (details in $(OUT)/record.json)"
 
-test: venv sysdeps lint-imports typecheck
+test: venv sysdeps browser lint-imports typecheck
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest
+	BT_PROBE_REQUIRE_BROWSER=1 $(PY) -m pytest
 
 # The package laid out as a wheel installs it (behaviours/ and backends/ inside bt_probe/),
 # for the tools that read the files rather than import them: import-linter and mypy.

@@ -127,10 +127,18 @@ def test_a_local_cluster_campaign_writes_every_run_and_a_summary(local_campaign:
     assert summary["workers"] == 2 and summary["walks_per_minute"] > 0
     outcomes = summary["by_backend"]["kinematic"]["outcomes"]
     assert sum(outcomes.values()) == 4
+    reports = summary["reports"]
+    md = (local_campaign / "summary.md").read_text()
     for d in (local_campaign / "runs").iterdir():
+        result = json.loads((d / "result.json").read_text())
+        # a run that did not end well gets its report, linked from the summary
+        failed = result["outcome"] in ("fell", "timeout", "fault") or result["alerts"]
         assert {p.name for p in d.iterdir()} == {
             "result.json", "record.json", "ticks.json", "series.npz", "testbed.toml"
-        }  # fmt: skip
+        } | ({"report.html"} if failed else set())  # fmt: skip
+        if failed:
+            link = f"runs/{d.name}/report.html"
+            assert link in reports and f"]({link})" in md
         # the terrain beside its run is a testbed file the run can be walked on again
         walked_on = json.loads((d / "result.json").read_text())["testbed"]
         assert load_testbed(d / "testbed.toml").name == walked_on

@@ -96,8 +96,11 @@ def to_graph(
     statuses: Mapping[Behaviour, str] | None = None,
     title: str = "",
     keys: bool = True,
+    ids: dict[int, str] | None = None,
 ) -> graphviz.Digraph:
-    """A graphviz.Digraph of the tree; `statuses` maps nodes to S/F/R/- letters."""
+    """A graphviz.Digraph of the tree; `statuses` maps nodes to S/F/R/- letters. `ids`, when
+    given, receives each behaviour's graphviz node id (by `id(behaviour)`), which is also the
+    id of its `<g>` element in SVG output."""
     import graphviz
 
     graph = graphviz.Digraph(
@@ -106,7 +109,7 @@ def to_graph(
         node_attr={"fontname": "Helvetica", "fontsize": "11"},
         edge_attr={"arrowsize": "0.6"},
     )
-    ids: dict[int, str] = {}
+    ids = {} if ids is None else ids
     key_edges: list[tuple[str, str, bool]] = []
     counter = [0]
 
@@ -126,7 +129,7 @@ def to_graph(
             if status is not None
             else ("#dde8f7" if kind == "Action" else "#f4f4f4" if kind == "SubTree" else "white")
         )
-        sub.node(nid, _label(node, type_, kind, ports, status), **attrs)
+        sub.node(nid, _label(node, type_, kind, ports, status), id=nid, **attrs)
         for name, value in ports.items():
             key = _reference(value)
             if key is not None:
@@ -166,6 +169,20 @@ def to_graph(
                 tail, head, style="dashed", color="#b59a2a", arrowsize="0.5", constraint="false"
             )
     return graph
+
+
+def svg_with_ids(root: Behaviour, title: str = "") -> tuple[str, list[str]]:
+    """The tree as SVG, uncoloured, and for each node of `root.iterate()` (ticks.json's order)
+    the id of its `<g>` element, for a page that colours the drawing by status itself."""
+    import graphviz
+
+    ids: dict[int, str] = {}
+    graph = to_graph(root, dict.fromkeys(root.iterate(), "-"), title, keys=False, ids=ids)
+    try:
+        svg = graph.pipe(format="svg").decode("utf-8")
+    except graphviz.ExecutableNotFound:
+        raise RenderError("graphviz's 'dot' is not installed (apt-get install graphviz)") from None
+    return svg, [ids[id(b)] for b in root.iterate()]
 
 
 def _reference(value: str) -> str | None:

@@ -64,6 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     common.add_backend_arguments(p, flag=None)
     common.add_engine_arguments(p)
+    common.add_reports_argument(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -88,7 +89,7 @@ def main(args: argparse.Namespace) -> int:
     resumed = open_campaign(out, spec, force=args.force)
     bar = _bar(args.progress)
     try:
-        summary = run_campaign(spec, out, engine, on_progress=bar)
+        summary = run_campaign(spec, out, engine, on_progress=bar, reports=args.reports)
     except RunError:
         if not resumed and not (out / RUNS).is_dir():  # an engine that never ran: no trace
             shutil.rmtree(out, ignore_errors=True)

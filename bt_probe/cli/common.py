@@ -215,6 +215,17 @@ def backend_options(args: argparse.Namespace) -> dict[str, Any]:
 # -- engines -----------------------------------------------------------------------------
 
 
+def add_reports_argument(parser: argparse.ArgumentParser) -> None:
+    """--reports: which runs of an experiment or campaign get a report.html."""
+    parser.add_argument(
+        "--reports",
+        choices=("failed", "all", "none"),
+        default="failed",
+        help="write runs/<run>/report.html for the runs that fell, timed out, faulted, raised "
+        "an alert or missed a collapse (failed, the default), for every run, or for none",
+    )
+
+
 def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
     """`--workers N` and `--scheduler tcp://HOST:PORT`: where many runs are walked."""
     g = parser.add_argument_group("engine (many runs at once; bt_probe.run.engine)")

@@ -54,6 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     common.add_out(p, "experiment", None)
     common.add_backend_arguments(p)
     common.add_engine_arguments(p)
+    common.add_reports_argument(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -100,6 +101,7 @@ def main(args: argparse.Namespace) -> int:
                     **jitter,
                     progress=partial(_progress, prefix),
                     regions=regions,
+                    reports=args.reports,
                 )
             )
         if len(trees) > 1:

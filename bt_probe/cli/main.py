@@ -52,6 +52,7 @@ COMMANDS = {
         "add_nodes_arguments",
         "nodes",
     ),
+    "report": Command("bt_probe.cli.report", "write a run's report: one HTML page, offline"),
     "export-btlog": Command("bt_probe.cli.btlog", "write a run as a Groot2 replay file (.btlog)"),
     "experiment": Command("bt_probe.cli.experiment", "the paper's experiments A, B, C (Sec. VII)"),
     "campaign": Command(

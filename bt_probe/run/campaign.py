@@ -25,6 +25,7 @@ from bt_probe.files.toml_check import Table
 from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
 from bt_probe.run.falls import explain_fall
+from bt_probe.run.report.per_run import reports_markdown, write_reports
 from bt_probe.run.result import run_files, write_run
 from bt_probe.run.terrains import Terrain, TerrainParameters, terrain_set
 
@@ -173,9 +174,11 @@ def run_campaign(
     out: Path,
     engine: EngineSpec,
     on_progress: Callable[[CampaignProgress], None] | None = None,
+    reports: str = "failed",
 ) -> dict[str, Any]:
     """Walk every run of `spec` not finished in `out` yet; write its directory as it comes
-    back; then the summary of every run in `out` (finished before or now)."""
+    back; then a report.html for the runs `reports` picks (`bt_probe.run.report.per_run`)
+    and the summary of every run in `out` (finished before or now), linking them."""
     tasks = task_payloads(spec)
     runs = out / RUNS
     finished = {t["id"] for t in tasks if (runs / t["id"] / "result.json").is_file()}
@@ -209,7 +212,8 @@ def run_campaign(
             }
         )
         atomic.write_json(out / SESSIONS, sessions)
-    return summarise(spec, out, tasks, sessions, failures)
+    written = write_reports([runs / t["id"] for t in tasks], reports)
+    return summarise(spec, out, tasks, sessions, failures, (reports, written))
 
 
 def _keep(
@@ -260,8 +264,10 @@ def summarise(
     tasks: list[dict[str, Any]],
     sessions: list[dict[str, Any]],
     failures: dict[str, str],
+    reports: tuple[str, list[Path]] = ("none", []),
 ) -> dict[str, Any]:
-    """summary.json, summary.md and the plots, over every finished run of the campaign.
+    """summary.json, summary.md and the plots, over every finished run of the campaign;
+    `reports` is the report policy and the reports written, which the summary links.
 
     The wall time and throughput are the last session's (the invocation that just ended);
     `sessions` lists every one, so a campaign resumed after a stop still shows its whole
@@ -309,9 +315,11 @@ def summarise(
             if r["outcome"] == "fell"
         ],
         "per_run": rows,
+        "reports": [p.relative_to(out).as_posix() for p in reports[1]],
     }
     atomic.write_json(out / "summary.json", summary)
-    atomic.write_text(out / "summary.md", "\n".join(_markdown(summary)) + "\n")
+    md = _markdown(summary) + reports_markdown(out, reports[1], reports[0])
+    atomic.write_text(out / "summary.md", "\n".join(md) + "\n")
     _plots(out, spec.backends, rows)
     return summary
 

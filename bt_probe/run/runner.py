@@ -338,6 +338,7 @@ def run(
     record = {
         "reason": reason,
         "tree_file": str(walk.tree_file),
+        "testbed_file": str(testbed.source) if testbed.source else None,
         "robot": walk.desc.name,
         "gait": ledger.direction,
         "stance": ledger.stance,

@@ -22,10 +22,12 @@ from pathlib import Path
 from typing import Any
 
 from bt_probe.errors import RunError
+from bt_probe.files import atomic
 from bt_probe.run.experiments.a import experiment_a
 from bt_probe.run.experiments.b import REGIONS, experiment_b
 from bt_probe.run.experiments.c import experiment_c
 from bt_probe.run.experiments.common import PAPER, START_JITTER, Progress, Settings
+from bt_probe.run.report.per_run import reports_markdown, write_reports
 
 
 def run_experiment(
@@ -35,16 +37,28 @@ def run_experiment(
     jitter: float = START_JITTER,
     progress: Progress | None = None,
     regions: Collection[str] = REGIONS,
+    reports: str = "failed",
 ) -> dict[str, Any]:
     """Run experiment A, B or C; writes DIR/summary.json and DIR/summary.md. `jitter` (m) is
-    A's seeded start jitter; `regions` are B's regions to walk."""
+    A's seeded start jitter; `regions` are B's regions to walk; `reports` which runs get a
+    report.html (`bt_probe.run.report.per_run`), linked from the summary."""
     if name == "A":
-        return experiment_a(s, out, jitter, progress)
-    if name == "B":
-        return experiment_b(s, out, progress, regions)
-    if name == "C":
-        return experiment_c(s, out, progress)
-    raise RunError(f"unknown experiment {name!r} (A, B or C)")
+        summary = experiment_a(s, out, jitter, progress)
+    elif name == "B":
+        summary = experiment_b(s, out, progress, regions)
+    elif name == "C":
+        summary = experiment_c(s, out, progress)
+    else:
+        raise RunError(f"unknown experiment {name!r} (A, B or C)")
+    run_dirs = sorted((out / "runs").iterdir()) if (out / "runs").is_dir() else []
+    written = write_reports(run_dirs, reports)
+    summary["reports"] = [p.relative_to(out).as_posix() for p in written]
+    atomic.write_json(out / "summary.json", summary)
+    md = (out / "summary.md").read_text(encoding="utf-8").rstrip("\n").split("\n")
+    atomic.write_text(
+        out / "summary.md", "\n".join(md + reports_markdown(out, written, reports)) + "\n"
+    )
+    return summary
 
 
 __all__ = ["PAPER", "Settings", "run_experiment"]
