@@ -104,39 +104,47 @@ def displayed(statuses: Sequence[str], ticked: Sequence[str], parent: Sequence[i
     return ["".join(shown) for shown, _ in _steps(statuses, ticked, parent)]
 
 
+class BtcppStatuses:
+    """BT.CPP's status of every node, updated one tick at a time (`step`): what a .btlog
+    logs and a Groot2 publisher serves. `controls` marks the nodes with children (a BT.CPP
+    control or decorator sets RUNNING when its tick starts)."""
+
+    def __init__(self, parent: Sequence[int], controls: Sequence[bool]) -> None:
+        self.logged = [IDLE] * len(parent)
+        self._below = _descendants(parent)
+        self._top_down = _top_down(parent)
+        self._controls = list(controls)
+
+    def step(self, own: str, hit: str) -> list[tuple[int, str]]:
+        """One tick's status changes, in BT.CPP's order: (node index, new letter).
+
+        Entries (to RUNNING) come parents first; results children first, and a node that
+        finishes resets its descendants to IDLE just before its own result, as BT.CPP's
+        controls do."""
+        logged, changes = self.logged, []
+
+        def log(i: int, letter: str) -> None:
+            if logged[i] != letter:
+                changes.append((i, letter))
+                logged[i] = letter
+
+        for i in self._top_down:
+            if hit[i] == "x" and (own[i] == RUNNING or (self._controls[i] and logged[i] == IDLE)):
+                log(i, RUNNING)
+        for i in range(len(logged)):  # iterate order: children before their parent
+            if hit[i] == "x":
+                if own[i] in (SUCCESS, FAILURE):
+                    for d in self._below[i]:
+                        log(d, IDLE)
+                    log(i, own[i])
+            elif own[i] == IDLE and logged[i] == RUNNING:
+                log(i, IDLE)  # halted
+        return changes
+
+
 def transitions(
     statuses: Sequence[str], ticked: Sequence[str], parent: Sequence[int], controls: Sequence[bool]
 ) -> list[list[tuple[int, str]]]:
-    """Per tick, the status changes BT.CPP would log, in order: (node index, new letter).
-
-    Entries (to RUNNING) come parents first; results children first, and a node that finishes
-    resets its descendants to IDLE just before its own result, as BT.CPP's controls do. A
-    ticked control or decorator (`controls`) that finishes from IDLE goes through RUNNING
-    first, as BT.CPP's set RUNNING when their tick starts."""
-    n = len(parent)
-    logged = [IDLE] * n
-    below = _descendants(parent)
-    top_down = _top_down(parent)
-    out: list[list[tuple[int, str]]] = []
-
-    def log(changes: list[tuple[int, str]], i: int, letter: str) -> None:
-        if logged[i] != letter:
-            changes.append((i, letter))
-            logged[i] = letter
-
-    for own, hit in zip(statuses, ticked, strict=True):
-        changes: list[tuple[int, str]] = []
-
-        for i in top_down:
-            if hit[i] == "x" and (own[i] == RUNNING or (controls[i] and logged[i] == IDLE)):
-                log(changes, i, RUNNING)
-        for i in range(n):  # iterate order: children before their parent
-            if hit[i] == "x":
-                if own[i] in (SUCCESS, FAILURE):
-                    for d in below[i]:
-                        log(changes, d, IDLE)
-                    log(changes, i, own[i])
-            elif own[i] == IDLE and logged[i] == RUNNING:
-                log(changes, i, IDLE)  # halted
-        out.append(changes)
-    return out
+    """Per tick, the status changes BT.CPP would log (`BtcppStatuses.step`)."""
+    tracker = BtcppStatuses(parent, controls)
+    return [tracker.step(own, hit) for own, hit in zip(statuses, ticked, strict=True)]

@@ -53,6 +53,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", action="store_true", help="print result.json to stdout")
     p.add_argument(
+        "--groot2",
+        nargs="?",
+        type=int,
+        const=1667,
+        default=None,
+        metavar="PORT",
+        help="serve the running tree to Groot2's monitor on PORT (default 1667; PORT+1 is "
+        "bound too, as BT.CPP does)",
+    )
+    p.add_argument(
         "--btlog",
         metavar="FILE",
         default=None,
@@ -90,7 +100,7 @@ def main(args: argparse.Namespace) -> int:
         return 0 if ready else common.EXIT_STATUS["fault"]
     out = args.out or common.default_run_dir(args.tree, str(args.testbed))
     atomic.claim_dir(out, "result.json", "run", force=args.force)
-    result, record = run(spec, progress=args.progress)
+    result, record = run(spec, progress=args.progress, groot2=args.groot2)
     path = write_run(out, run_files(result.to_dict(), record))
     record = {k: v for k, v in record.items() if k not in ("ticks", "series")}
     if args.btlog:

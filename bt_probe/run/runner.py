@@ -214,6 +214,7 @@ def run(
     on_tick: Callable[[Walk], None] | None = None,
     backend_factory: Callable[[Testbed], Backend] | None = None,
     record_series: bool = True,
+    groot2: int | None = None,
 ) -> tuple[RunResult, dict]:
     """Run one walk to its end. Returns the result and a detailed record for the run dir:
     the record's "ticks" (ticks.json) and, with `record_series`, "series" (series.npz,
@@ -221,7 +222,8 @@ def run(
 
     `on_tick(walk)` is called after every backend step (checks and experiments that watch
     the walk as it goes, e.g. the force estimate against ground truth). `backend_factory`
-    builds the backend instead of `spec.backend` (as in `prepare`).
+    builds the backend instead of `spec.backend` (as in `prepare`). With `groot2` (a port),
+    the running tree is served to Groot2's monitor (`bt_probe.run.groot2_publisher`).
 
     A BackendFault (a servo fault, a lost port) or, on the servo backend, a Ctrl-C ends the
     walk with outcome "fault": the backend's `safe_stop` runs, the alert "fault" is raised
@@ -246,12 +248,24 @@ def run(
     names = list(robot.names)
     ik_limits = np.full(robot.n, IK_TOLERANCE)
     series = _series_recorder(walk) if record_series else None
+    publisher = None
+    if groot2 is not None:
+        from bt_probe.bt.plugins import default_registry
+        from bt_probe.run.groot2_publisher import Groot2Publisher
+
+        try:
+            publisher = Groot2Publisher(tree.root, default_registry(), groot2)
+        except BaseException:
+            walk.backend.close()
+            raise
     try:
         while True:
             t = t_tick = robot.time  # when this period's commands go out
             tick(tree, robot)
             tick_statuses.append("".join([_LETTER[n.status] for n in nodes]))
             ticked_rows.append(ticked.row(nodes))
+            if publisher is not None:
+                publisher.update(tick_statuses[-1], ticked_rows[-1])
             bad = robot.ik_error > IK_TOLERANCE
             alerts.check_legs("workspace", names, bad, t, robot.ik_error, ik_limits)
             if on_tick is not None:
@@ -311,6 +325,8 @@ def run(
             bar.close()
         tree.interrupt()
         walk.backend.close()
+        if publisher is not None:
+            publisher.close()
     probes: list[ProbeRecord] = py_trees.blackboard.Blackboard.get(bb.PROBES)
     truth = ground_truth(walk.backend)
     encountered = detected = None
