@@ -37,6 +37,7 @@ from xml.sax.saxutils import quoteattr
 import py_trees
 
 from bt_probe.bt import tick_statuses
+from bt_probe.bt.exporter import meta_children as _meta_nodes
 from bt_probe.bt.exporter import model_lines
 from bt_probe.bt.loader import SubTreeNode
 from bt_probe.bt.registry import Registry
@@ -163,17 +164,6 @@ class TreeLog:
                 if uid is not None:
                     out.append((t, uid, STATUS_OF_LETTER[letter]))
         return out
-
-
-def _meta_nodes(node: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
-    """The children of `node` the loader made (looking through any internal behaviours)."""
-    out = []
-    for child in node.children:
-        if getattr(child, "bt_meta", None) is not None:
-            out.append(child)
-        else:
-            out += _meta_nodes(child)
-    return out
 
 
 def _attrs(pairs: Sequence[tuple[str, str]]) -> str:

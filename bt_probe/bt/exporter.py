@@ -24,20 +24,21 @@ from bt_probe.bt.registry import NodeType, Registry
 _INDENT = "  "
 
 
-def _meta_children(node: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
+def meta_children(node: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
+    """The children of `node` the loader made, looking through internal behaviours."""
     out = []
     for child in node.children:
         if getattr(child, "bt_meta", None) is not None:
             out.append(child)
         else:
-            out.extend(_meta_children(child))
+            out.extend(meta_children(child))
     return out
 
 
 def _find_meta(node: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviour:
     if getattr(node, "bt_meta", None) is not None:
         return node
-    found = _meta_children(node)
+    found = meta_children(node)
     if len(found) != 1:
         raise ValueError(f"{node.name}: not a tree built by bt_probe.bt.loader (no bt_meta)")
     return found[0]
@@ -79,7 +80,7 @@ class _Writer:
             return
         pairs = [] if node.name == meta.type else [("name", node.name)]
         pairs += list(ports.items())
-        children = _meta_children(node)
+        children = meta_children(node)
         if not children:
             lines.append(f"{pad}<{meta.type}{_attrs(pairs)}/>")
             return

@@ -106,57 +106,21 @@ def plan_view(run: RunView) -> dict[str, Any]:
             line={"color": "#1f3b73", "width": 1.5},
         )
     )
-    for state, symbol in FOOTHOLD_SYMBOLS.items():
-        fh = [f for f in rec["footholds"] if f["state"] == state]
-        if fh:
-            fig.add_trace(
-                go.Scatter(
-                    x=[f["x"] for f in fh],
-                    y=[f["y"] for f in fh],
-                    mode="markers",
-                    name=f"foothold: {state}",
-                    marker={
-                        "symbol": symbol,
-                        "size": 9,
-                        "color": "#333",
-                        "line": {"width": 1.5, "color": "#333"},
-                    },
-                    hovertext=[_foothold_text(f) for f in fh],
-                    hoverinfo="text",
-                )
-            )
-    others = sorted({f["state"] for f in rec["footholds"]} - set(FOOTHOLD_SYMBOLS))
-    for state in others:
-        fh = [f for f in rec["footholds"] if f["state"] == state]
-        fig.add_trace(
-            go.Scatter(
-                x=[f["x"] for f in fh],
-                y=[f["y"] for f in fh],
-                mode="markers",
-                name=f"foothold: {state}",
-                marker={"symbol": "diamond", "size": 8},
-                hovertext=[_foothold_text(f) for f in fh],
-                hoverinfo="text",
-            )
+    footholds, probes = rec["footholds"], rec["probes"]
+    states = [*FOOTHOLD_SYMBOLS, *sorted({f["state"] for f in footholds} - set(FOOTHOLD_SYMBOLS))]
+    for state in states:
+        symbol = FOOTHOLD_SYMBOLS.get(state)
+        marker = (
+            {"symbol": symbol, "size": 9, "color": "#333", "line": {"width": 1.5, "color": "#333"}}
+            if symbol
+            else {"symbol": "diamond", "size": 8}
         )
+        fh = [f for f in footholds if f["state"] == state]
+        _add_points(fig, fh, f"foothold: {state}", marker, [_foothold_text(f) for f in fh])
     for outcome, colour in OUTCOME_COLOURS.items():
-        pr = [p for p in rec["probes"] if p["outcome"] == outcome]
-        if pr:
-            fig.add_trace(
-                go.Scatter(
-                    x=[p["x"] for p in pr],
-                    y=[p["y"] for p in pr],
-                    mode="markers",
-                    name=f"probe: {outcome}",
-                    marker={
-                        "symbol": "x" if outcome == "collapsed" else "circle",
-                        "size": 8,
-                        "color": colour,
-                    },
-                    hovertext=[_probe_text(p) for p in pr],
-                    hoverinfo="text",
-                )
-            )
+        pr = [p for p in probes if p["outcome"] == outcome]
+        marker = {"symbol": "x" if outcome == "collapsed" else "circle", "size": 8, "color": colour}
+        _add_points(fig, pr, f"probe: {outcome}", marker, [_probe_text(p) for p in pr])
     fig.add_trace(
         go.Scatter(
             x=[],
@@ -199,6 +163,26 @@ def plan_view(run: RunView) -> dict[str, Any]:
         template="plotly_white",
     )
     return fig.to_plotly_json()
+
+
+def _add_points(
+    fig: Any, items: list[dict[str, Any]], name: str, marker: dict[str, Any], text: list[str]
+) -> None:
+    """Markers at the items' x, y (none added for no items), hovering `text`."""
+    import plotly.graph_objects as go
+
+    if items:
+        fig.add_trace(
+            go.Scatter(
+                x=[i["x"] for i in items],
+                y=[i["y"] for i in items],
+                mode="markers",
+                name=name,
+                marker=marker,
+                hovertext=text,
+                hoverinfo="text",
+            )
+        )
 
 
 def _legend_swatch(material: str) -> Any:
