@@ -164,3 +164,29 @@ def test_export_btlog_cli_and_its_errors(run_dir: Path, tmp_path: Path) -> None:
     done = subprocess.run(missing, capture_output=True, text=True, check=False)
     assert done.returncode == 2 and "not a run directory" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_run_as_a_chrome_trace(run_dir: Path, tmp_path: Path) -> None:
+    """export-btlog --trace: Chrome trace events whose slices nest (each E closes the last
+    open B of the same node), in time order, one slice per time a node ran."""
+    from bt_probe.run.btlog_export import export_trace
+
+    path, n = export_trace(run_dir, tmp_path / "walk.trace.json")
+    events = json.loads(path.read_text())["traceEvents"]
+    assert len(events) == n > 20
+    ts = [e["ts"] for e in events]
+    assert ts == sorted(ts)
+    stack: list[str] = []
+    for e in events:
+        assert e["cat"] in {"Action", "Condition", "Control", "Decorator", "SubTree"}
+        if e["ph"] == "B":
+            stack.append(e["name"])
+        elif e["ph"] == "E":
+            assert stack and stack[-1] == e["name"], (e, stack[-3:])
+            stack.pop()
+        else:
+            assert e["ph"] == "i"
+    # the walk stopped: everything that ran has ended
+    assert stack == []
+    probes = [e for e in events if e["name"] == "probe primary" and e["ph"] == "B"]
+    assert len(probes) == 1  # the one probe of the primary foothold

@@ -15,15 +15,11 @@ The layout, as BT.CPP's src/loggers/bt_file_logger_v2.cpp writes it (all little-
 Uids are numbered from 1 in the order BT.CPP's XML parser creates nodes: depth first, a
 SubTree's nodes right after the SubTree node itself.
 
-What per-tick statuses cannot give (docs/seeing-a-walk.md): py_trees keeps one status per
-node per tick, so transitions are read off the tick-to-tick changes and all carry the tick's
-time. A node that started and finished within one tick shows only its result (BT.CPP would
-also log RUNNING when it returned RUNNING on an earlier tick only); a node ticked again with
-the same result as before shows no transition; and the order of transitions inside one tick is
-rebuilt (entries parent first, results child first) rather than observed. BT.CPP resets the
-children of a node that finishes to IDLE; py_trees leaves them as they were until the parent
-is ticked again, so those IDLE transitions are added when the parent finishes (a child that
-finished in that same tick logs its result first, then IDLE).
+What per-tick statuses cannot give (docs/seeing-a-walk.md): the runner keeps each node's
+status and whether it was ticked, once per tick, so every transition carries its tick's
+time, a leaf that finished in the tick it started shows only its result, and the order inside
+a tick is replayed from which nodes were ticked (`bt.tick_statuses.BtcppStatuses`) rather
+than observed. BT.CPP's resets to IDLE when a parent finishes are added the same way.
 """
 
 from __future__ import annotations

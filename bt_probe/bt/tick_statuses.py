@@ -106,39 +106,57 @@ def displayed(statuses: Sequence[str], ticked: Sequence[str], parent: Sequence[i
 
 class BtcppStatuses:
     """BT.CPP's status of every node, updated one tick at a time (`step`): what a .btlog
-    logs and a Groot2 publisher serves. `controls` marks the nodes with children (a BT.CPP
-    control or decorator sets RUNNING when its tick starts)."""
+    logs, a trace shows and a Groot2 publisher serves. `controls` marks the nodes with
+    children (a BT.CPP control or decorator sets RUNNING when its tick starts)."""
 
     def __init__(self, parent: Sequence[int], controls: Sequence[bool]) -> None:
         self.logged = [IDLE] * len(parent)
         self._below = _descendants(parent)
-        self._top_down = _top_down(parent)
         self._controls = list(controls)
+        self._kids: list[list[int]] = [[] for _ in parent]
+        for i, p in enumerate(parent):  # iterate order lists siblings left to right
+            if p >= 0:
+                self._kids[p].append(i)
+        self._root = parent.index(-1) if -1 in parent else len(parent) - 1
 
     def step(self, own: str, hit: str) -> list[tuple[int, str]]:
-        """One tick's status changes, in BT.CPP's order: (node index, new letter).
+        """One tick's status changes, in the order the tick made them: (node index, letter).
 
-        Entries (to RUNNING) come parents first; results children first, and a node that
-        finishes resets its descendants to IDLE just before its own result, as BT.CPP's
-        controls do."""
-        logged, changes = self.logged, []
+        The tick is replayed depth first, left to right, through the nodes it ticked: a node
+        enters RUNNING before its children are ticked and gives its result after them; a
+        node that finishes resets its descendants to IDLE just before its own result, as
+        BT.CPP's controls do; a child its parent halted (RUNNING, now INVALID, not ticked)
+        goes IDLE where the parent passed it."""
+        logged, below, kids, controls = self.logged, self._below, self._kids, self._controls
+        changes: list[tuple[int, str]] = []
 
         def log(i: int, letter: str) -> None:
             if logged[i] != letter:
                 changes.append((i, letter))
                 logged[i] = letter
 
-        for i in self._top_down:
-            if hit[i] == "x" and (own[i] == RUNNING or (self._controls[i] and logged[i] == IDLE)):
+        def halt(i: int) -> None:
+            for d in [*below[i], i]:  # descendants first
+                if own[d] == IDLE and logged[d] == RUNNING:
+                    log(d, IDLE)
+
+        def visit(i: int) -> None:
+            if own[i] == RUNNING or (controls[i] and logged[i] == IDLE):
                 log(i, RUNNING)
-        for i in range(len(logged)):  # iterate order: children before their parent
-            if hit[i] == "x":
-                if own[i] in (SUCCESS, FAILURE):
-                    for d in self._below[i]:
-                        log(d, IDLE)
-                    log(i, own[i])
-            elif own[i] == IDLE and logged[i] == RUNNING:
-                log(i, IDLE)  # halted
+            for c in kids[i]:
+                if hit[c] == "x":
+                    visit(c)
+                else:
+                    halt(c)
+            if own[i] in (SUCCESS, FAILURE):
+                for d in below[i]:
+                    log(d, IDLE)
+                log(i, own[i])
+
+        if hit[self._root] == "x":
+            visit(self._root)
+        else:
+            halt(self._root)
         return changes
 
 
