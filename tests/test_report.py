@@ -46,6 +46,15 @@ def test_the_page_holds_everything_and_loads_nothing(report: Path) -> None:
     # no element of the page loads anything from outside the file
     assert not re.search(r"""<(script|link|img|iframe)[^>]+(src|href)\s*=""", page)
     assert "@import" not in page
+    # no URL in the file but XML namespace names, outside Plotly's own script (which carries
+    # map-tile and font addresses for trace types a report never draws)
+    import plotly.offline
+
+    plotly_js = plotly.offline.get_plotlyjs()
+    assert page.count(plotly_js) == 1
+    ours = page.replace(plotly_js, "")
+    urls = set(re.findall(r"https?://[^\s\"'<>)]+", ours))
+    assert urls <= {"http://www.w3.org/2000/svg", "http://www.w3.org/1999/xlink"}, urls
     # the outcome and its reason at the top, the probe table, the tree drawing
     head = page[page.index("<body>") : page.index('id="cursor-bar"')]
     assert "stopped" in head and "the alternative foothold collapsed" in head
