@@ -95,7 +95,23 @@ def test_a_patch_giving_way_as_a_whole_under_another_feet_probe() -> None:
     event = {"time": 40.0, "region": 0, "leg": "MR", "load": 12.0, "probing": True}
     fall = explain_fall({}, _record(collapses=[event], probes=[probe]), _testbed())
     assert (fall.kind, fall.leg) == ("same_patch", "FR")
-    assert "25 cm from the probed point" in fall.text
+    assert "MR's probe (25 cm away) found the patch and broke it as a whole" in fall.text
+    assert "inside the patch's edge" not in fall.text  # FR stood 10 cm inside it
+
+
+def test_a_foothold_tested_on_a_patch_edge_and_lost_when_the_patch_broke() -> None:
+    """random-7-00177 and -00324 (kinematic): FR's probe point lay 0.8 cm inside a patch's
+    edge, its sphere foot leaned on the ground beyond, and the patch held its share of the
+    push; MR's probe broke the patch in the period the robot fell, before MR's probe record
+    was written."""
+    event = {"time": 40.0, "region": 0, "leg": "MR", "load": 12.0, "probing": True}
+    record = _record(collapses=[event])
+    record["footholds"][1].update(x=1.008)
+    record["end"][-1].update(x=1.008)
+    fall = explain_fall({}, record, _testbed())
+    assert (fall.kind, fall.leg) == ("same_patch", "FR")
+    assert "0.8 cm inside the patch's edge" in fall.text and "1.5 cm sphere" in fall.text
+    assert "MR's probe (still under way when the robot fell)" in fall.text
 
 
 def test_a_foot_off_the_platform_and_a_tip_without_a_hole() -> None:

@@ -29,6 +29,7 @@ from typing import Any
 import shapely
 
 from bt_probe.model.testbed import Region, Testbed
+from bt_probe.model.urdf import FOOT_RADIUS
 
 _TIME = re.compile(r"t=([0-9.]+) s")
 
@@ -147,14 +148,27 @@ def _on_region(
                 if fh["state"] == "tested"
                 else "a start foothold"
             )
+            inside = box.exterior.distance(centre)
+            rim = (
+                f", {100 * inside:.1f} cm inside the patch's edge: the foot's "
+                f"{100 * FOOT_RADIUS:.1f} cm sphere also rested on the ground beyond the edge, "
+                "which took most of that push, so the patch held its share"
+                if fh["state"] == "tested" and inside < FOOT_RADIUS
+                else ""
+            )
+            far = _probe_distance(event, record, xy)
+            where = (
+                f"{100 * far:.0f} cm away"
+                if math.isfinite(far)
+                else "still under way when the robot fell"
+            )
             return FallExplanation(
                 "same_patch",
                 leg,
                 region.name,
-                f"{head} {leg}'s own foothold #{fh['id']} ({tested}) lies on the same patch: "
-                "the probe found the collapse, but the patch gave way as a whole, also under "
-                f"a foot {100 * _probe_distance(event, record, xy):.0f} cm from the probed "
-                "point that stood on it.",
+                f"{head} {leg}'s own foothold #{fh['id']} ({tested}) lies on the same "
+                f"patch{rim}. {event['leg']}'s probe ({where}) found the patch and broke it "
+                f"as a whole, taking away the support under {leg} too.",
             )
         if not event["probing"]:
             limit = fh.get("limit_n")
