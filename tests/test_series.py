@@ -111,3 +111,22 @@ def test_schema_table_names_every_column() -> None:
 def test_docs_print_the_schema_the_code_has() -> None:
     doc = Path(__file__).resolve().parents[1] / "docs" / "run-record.md"
     assert schema_markdown() in doc.read_text(encoding="utf-8")
+
+
+def test_centre_of_mass_rows_are_the_robots_own(walked: Path) -> None:
+    """The CoM column (derived for every row at the end of the walk) is what the robot model
+    gives for that row's joint angles and body pose."""
+    from bt_probe.model.leg_set import leg_set
+    from bt_probe.model.pose import Pose
+    from bt_probe.model.robot_description import load_robot
+
+    desc = load_robot("hexapod")
+    legs = leg_set(desc)
+    series = load_series(walked / "series.npz")
+    for k in (0, len(series["t"]) // 2, len(series["t"]) - 1):
+        q = [row.astype(float) for row in series["q"][k]]
+        body = Pose(*series["body"][k].tolist())
+        com = body.to_world(legs.centre_of_mass(q, desc.body.mass))
+        np.testing.assert_allclose(series["com"][k], com, atol=1e-5)
+    # and the robot stays over its feet: the CoM's height is near the body's
+    assert np.all(np.abs(series["com"][:, 2] - series["body"][:, 2]) < 0.05)

@@ -101,10 +101,28 @@ class LegSet:
         rows = np.arange(self.n)
         return torque[rows, worst], self.effort[rows, worst]
 
-    def calibrated_torques(self, tau: Sequence[np.ndarray]) -> np.ndarray:
-        """|gain * tau + offset| (N·m, legs x joints, padding 0): measured torques as the
-        joints' effort limits are stated."""
-        return np.abs(self.gain * self._stack(tau) + self.offset)
+    def stacked(self, rows: Sequence[np.ndarray]) -> np.ndarray:
+        """Per-leg vectors (joint angles, torques) as one legs x joints array, padded with 0."""
+        return self._stack(rows)
+
+    def calibrated_torques(self, tau: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
+        """|gain * tau + offset| (N·m, legs x joints): measured torques as the joints' effort
+        limits are stated. `tau` may also be stacked rows (... x legs x joints)."""
+        raw = tau if isinstance(tau, np.ndarray) and tau.ndim >= 2 else self._stack(tau)
+        return np.abs(self.gain * raw + self.offset)
+
+    def centres_of_mass(self, q: np.ndarray, body_mass: float) -> np.ndarray:
+        """`centre_of_mass` of every configuration of `q` (rows x legs x joints), (rows x 3)."""
+        from bt_probe.model import leg_kernels as k
+
+        out = np.empty((len(q), 3))
+        moment = np.empty(3)
+        total = body_mass + float(self.masses.sum())
+        chain = self._chain()
+        for i in range(len(q)):
+            k.moment_all(np.ascontiguousarray(q[i]), self.nj, self.masses, *chain, moment)
+            out[i] = moment / total
+        return out
 
     def centre_of_mass(self, q: Sequence[np.ndarray], body_mass: float) -> np.ndarray:
         """The whole robot's centre of mass (3, body frame): the body's mass at the body

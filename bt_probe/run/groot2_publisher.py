@@ -85,6 +85,7 @@ class Groot2Publisher:
         self._order = list(root.iterate())
         uid_of = {id(n.behaviour): n.uid for n in log.nodes}
         self._uid_at = [uid_of.get(id(b)) for b in self._order]
+        self._quiet: tuple[str, str] | None = None
         self._tracker = BtcppStatuses(parents(self._order), [bool(b.children) for b in self._order])
         self._buffer = bytearray()
         self._where: dict[int, int] = {}
@@ -131,7 +132,10 @@ class Groot2Publisher:
 
     def update(self, statuses: str, ticked: str) -> None:
         """After a tick: the new statuses (ticks.json's row and ticked row). Never waits."""
-        changes = self._tracker.step(statuses, ticked)
+        rows = (statuses, ticked)
+        # the same rows from a state they did not change leave it unchanged again
+        changes = [] if rows == self._quiet else self._tracker.step(statuses, ticked)
+        self._quiet = None if changes else rows
         if changes:
             buf = self._buffer
             for i, letter in changes:

@@ -373,7 +373,7 @@ def run(
         "ticked": ticked_rows,
     }
     if series is not None:
-        record["series"] = series.recorder.arrays()
+        record["series"] = series.arrays(walk)
     return result, record
 
 
@@ -405,23 +405,45 @@ class _TickSeries:
     def tick(
         self, walk: Walk, t: float, margin: float, limits: np.ndarray, truth: Truth | None
     ) -> None:
+        """One row: what the loop has at hand, raw; `arrays` derives the CoM and calibrates
+        the torques for every row at once."""
         r = walk.robot
         b = r.body
         true = truth.foot_loads if truth is not None and truth.foot_loads is not None else None
-        tau = None if r.sensed is None else r.leg_set.calibrated_torques(r.sensed.tau)
+        legs = r.leg_set
         self.recorder.add(
-            t=t,
-            body=(b.x, b.y, b.z, b.yaw),
-            com=b.to_world(r.leg_set.centre_of_mass(r.q, self._mass)),
-            margin=margin,
-            feet=r.feet,
-            stance=r.stance,
-            load=r.loads,
-            limit=limits,
-            true_load=self._no_truth if true is None else true,
-            torque=self._no_torque if tau is None else tau,
-            node=self.node_index(walk.tree),
+            t,
+            (b.x, b.y, b.z, b.yaw),
+            0.0,  # com, from q in `arrays`
+            margin,
+            r.feet,
+            legs.stacked(r.sensed.q if r.sensed is not None else r.q),
+            r.stance,
+            r.loads,
+            limits,
+            self._no_truth if true is None else true,
+            self._no_torque if r.sensed is None else legs.stacked(r.sensed.tau),
+            self.node_index(walk.tree),
         )
+
+    def arrays(self, walk: Walk) -> dict[str, np.ndarray]:
+        """The columns, with the CoM (world) from each row's joint angles and body pose, and
+        the torques calibrated, as `LegSet.worst_torques` reads them."""
+        out = self.recorder.arrays()
+        legs = walk.robot.leg_set
+        out["torque"] = legs.calibrated_torques(out["torque"].astype(float)).astype(np.float32)
+        com = legs.centres_of_mass(out["q"].astype(float), self._mass)
+        body = out["body"]
+        c, s = np.cos(body[:, 3]), np.sin(body[:, 3])
+        out["com"] = np.stack(
+            [
+                body[:, 0] + c * com[:, 0] - s * com[:, 1],
+                body[:, 1] + s * com[:, 0] + c * com[:, 1],
+                body[:, 2] + com[:, 2],
+            ],
+            axis=1,
+        ).astype(np.float32)
+        return out
 
 
 def _series_recorder(walk: Walk) -> _TickSeries:

@@ -45,6 +45,7 @@ SCHEMA: dict[str, Column] = {
         "stability margin: body centre's distance inside the stance feet's polygon (NaN: <3 feet)",
     ),
     "feet": Column(("L", 3), "float32", "m", "commanded foot positions (world)"),
+    "q": Column(("L", "J"), "float32", "rad", "joint angles as sensed"),
     "stance": Column(("L",), "bool", "", "whether each leg is in stance"),
     "load": Column(("L",), "float32", "N", "each foot's vertical load, estimated from torques"),
     "limit": Column(
@@ -86,14 +87,14 @@ class SeriesRecorder:
             index = self.paths[path] = len(self.paths)
         return index
 
-    def add(self, **row: Any) -> None:
-        """One tick's values, by column name (every column of `SCHEMA`)."""
+    def add(self, *row: Any) -> None:
+        """One tick's values, one per column of `SCHEMA`, in its order."""
         if self.n == len(self._cols["t"]):
             for name, col in self._cols.items():
                 self._cols[name] = np.concatenate([col, np.zeros_like(col)])
         i = self.n
-        for name, col in self._cols.items():
-            col[i] = row[name]
+        for col, value in zip(self._cols.values(), row, strict=True):
+            col[i] = value
         self.n += 1
 
     def arrays(self) -> dict[str, np.ndarray]:
