@@ -108,8 +108,9 @@ class LegSet:
     def calibrated_torques(self, tau: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
         """|gain * tau + offset| (N·m, legs x joints): measured torques as the joints' effort
         limits are stated. `tau` may also be stacked rows (... x legs x joints)."""
-        raw = tau if isinstance(tau, np.ndarray) and tau.ndim >= 2 else self._stack(tau)
-        return np.abs(self.gain * raw + self.offset)
+        if isinstance(tau, np.ndarray) and tau.ndim >= 2:
+            return np.abs(self.gain * tau + self.offset)
+        return np.abs(self.gain * self._stack(list(tau)) + self.offset)
 
     def centres_of_mass(self, q: np.ndarray, body_mass: float) -> np.ndarray:
         """`centre_of_mass` of every configuration of `q` (rows x legs x joints), (rows x 3)."""
