@@ -22,6 +22,6 @@ for probe in walk.probes:  # each spot of a foothold a foot would stand on, rear
 states = [f.state for f in walk.footholds]
 print("footholds:", {s: states.count(s) for s in sorted(set(states))})
 
-# The run directory, written whole: result.json, record.json, ticks.json.
+# The run directory, written whole: result.json, record.json, ticks.json, series.npz.
 out = walk.write(Path(tempfile.mkdtemp()) / "double-collapse").path
 print("written to", out)
