@@ -233,7 +233,12 @@ def test_a_campaign_killed_halfway_finishes_without_walking_again(
     out = tmp_path / "c"
     args = [sys.executable, "-m", "bt_probe", "campaign", "--terrains", "random:6:8",
             "--max-time", "40", "--no-progress", "--out", str(out)]  # fmt: skip
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    # a test run started in the background of a shell script inherits SIGINT ignored, and
+    # Python then keeps it ignored: give the campaign the default, as a terminal would
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     runs = out / "runs"
     deadline = time.monotonic() + 300
     while not (runs.is_dir() and len(list(runs.glob("*/result.json"))) >= 2):
