@@ -241,14 +241,21 @@ def test_a_campaign_killed_halfway_finishes_without_walking_again(
     )  # fmt: skip
     runs = out / "runs"
     deadline = time.monotonic() + 300
-    while not (runs.is_dir() and len(list(runs.glob("*/result.json"))) >= 2):
+
+    def written() -> set[str]:
+        """Run directories in place (not the hidden one a run is being written into)."""
+        return {p.parent.name for p in runs.glob("*/result.json")} - {
+            p.parent.name for p in runs.glob(".*/result.json")
+        }
+
+    while not (runs.is_dir() and len(written()) >= 2):
         assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
         assert time.monotonic() < deadline, "no run finished"
         time.sleep(0.2)
     proc.send_signal(sig)
     assert proc.wait(60) == status
     assert proc.stderr is not None and "Traceback" not in proc.stderr.read()
-    finished = {p.parent.name for p in runs.glob("*/result.json")}
+    finished = written()
     assert 2 <= len(finished) < 6
     assert all(not p.name.startswith(".") for p in runs.iterdir())  # nothing half-written
     again = bt_probe("campaign", "--terrains", "random:6:8", "--max-time", "40",
