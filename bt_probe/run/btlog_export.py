@@ -13,19 +13,15 @@ from bt_probe.bt.plugins import default_registry
 from bt_probe.bt.trace import trace_events
 from bt_probe.errors import BtProbeError
 from bt_probe.files import atomic
+from bt_probe.run.result import read_run_file
 from bt_probe.run.series import load_series
 
 
 def _run_parts(run_dir: Path) -> tuple[dict[str, Any], Any, list[float] | None]:
     """RUN's ticks.json, its tree (loaded again from the run's tree file) and its tick times
     (series.npz; None for a run without one)."""
-    try:
-        ticks = json.loads((run_dir / "ticks.json").read_text(encoding="utf-8"))
-        record = json.loads((run_dir / "record.json").read_text(encoding="utf-8"))
-    except FileNotFoundError as e:
-        raise BtProbeError(f"{run_dir}: not a run directory (no {Path(e.filename).name})") from None
-    except json.JSONDecodeError as e:
-        raise BtProbeError(f"{run_dir}: a broken run file ({e})") from None
+    ticks = read_run_file(run_dir / "ticks.json")
+    record = read_run_file(run_dir / "record.json")
     times = None
     if (run_dir / "series.npz").is_file():
         times = load_series(run_dir / "series.npz")["t"].tolist()

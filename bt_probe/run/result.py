@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bt_probe.errors import BtProbeError
 from bt_probe.files import atomic
 from bt_probe.run.series import save_series
 
@@ -53,6 +55,16 @@ class RunResult:
         """The result a `to_dict` (or a result.json) holds."""
         fields = {**data, "alerts": [Alert(**a) for a in data.get("alerts", [])]}
         return cls(**fields)
+
+
+def read_run_file(path: Path) -> Any:
+    """One JSON file of a run directory; a one-line BtProbeError when it is missing or broken."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise BtProbeError(f"{path.parent}: not a run directory (no {path.name})") from None
+    except (OSError, json.JSONDecodeError) as e:
+        raise BtProbeError(f"{path}: a broken run file ({e})") from None
 
 
 def run_files(result: dict[str, Any], record: dict[str, Any]) -> dict[str, Any]:

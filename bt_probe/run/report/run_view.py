@@ -3,7 +3,6 @@ and the tree loaded again from the run's tree file."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,6 +13,7 @@ import py_trees
 from bt_probe.bt.loader import load_tree
 from bt_probe.errors import BtProbeError
 from bt_probe.model.testbed import Testbed, load_testbed
+from bt_probe.run.result import read_run_file
 from bt_probe.run.series import load_series
 
 
@@ -28,15 +28,6 @@ class RunView:
     series: dict[str, np.ndarray]
     testbed: Testbed
     tree: py_trees.behaviour.Behaviour
-
-
-def _json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise BtProbeError(f"{path.parent}: not a run directory (no {path.name})") from None
-    except (OSError, json.JSONDecodeError) as e:
-        raise BtProbeError(f"{path}: a broken run file ({e})") from None
 
 
 def _testbed(run_dir: Path, result: dict[str, Any], record: dict[str, Any]) -> Testbed:
@@ -59,9 +50,9 @@ def _testbed(run_dir: Path, result: dict[str, Any], record: dict[str, Any]) -> T
 def run_view(run_dir: str | Path) -> RunView:
     """Read RUN; a one-line BtProbeError when something a report needs is missing."""
     run_dir = Path(run_dir)
-    result = _json(run_dir / "result.json")
-    record = _json(run_dir / "record.json")
-    ticks = _json(run_dir / "ticks.json")
+    result = read_run_file(run_dir / "result.json")
+    record = read_run_file(run_dir / "record.json")
+    ticks = read_run_file(run_dir / "ticks.json")
     series = load_series(run_dir / "series.npz")
     if len(series["t"]) != len(ticks.get("statuses", [])):
         raise BtProbeError(f"{run_dir}: series.npz and ticks.json disagree on the ticks")
