@@ -36,6 +36,32 @@ class Terminated(KeyboardInterrupt):
     left safe and a stopped campaign still logs its session."""
 
 
+#: The stops that Ctrl-C or SIGTERM asked for in this process (the CLI's signal handlers).
+_stops: list[type[KeyboardInterrupt]] = []
+
+
+def request_stop(kind: type[KeyboardInterrupt]) -> KeyboardInterrupt:
+    """Note that a signal asked to stop, and give the exception to raise for it.
+
+    A signal that lands inside a C extension's first import comes out of that import as an
+    ImportError, which a library's optional import (plotly's, say) then swallows; the note
+    lets `check_stop` stop at the next point that asks."""
+    _stops.append(kind)
+    return kind()
+
+
+def stop_requested() -> type[KeyboardInterrupt] | None:
+    """The stop a signal asked for in this process, if any."""
+    return _stops[-1] if _stops else None
+
+
+def check_stop() -> None:
+    """Raise the stop a signal asked for, if one was asked for (and perhaps swallowed)."""
+    kind = stop_requested()
+    if kind is not None:
+        raise kind()
+
+
 def import_failure(what: str, exc: BaseException) -> str:
     """One line saying that `what` (a plugin, say) failed to import, and the first line of why."""
     text = str(exc).strip()

@@ -129,16 +129,16 @@ def test_a_local_cluster_campaign_writes_every_run_and_a_summary(local_campaign:
     assert sum(outcomes.values()) == 4
     reports = summary["reports"]
     md = (local_campaign / "summary.md").read_text()
+    assert len(reports) == 4
+    (plotly_js,) = local_campaign.glob("plotly-*.min.js")  # one copy, shared by the reports
     for d in (local_campaign / "runs").iterdir():
-        result = json.loads((d / "result.json").read_text())
-        # a run that did not end well gets its report, linked from the summary
-        failed = result["outcome"] in ("fell", "timeout", "fault") or result["alerts"]
+        # every run has its report, linked from the summary
         assert {p.name for p in d.iterdir()} == {
-            "result.json", "record.json", "ticks.json", "series.npz", "testbed.toml"
-        } | ({"report.html"} if failed else set())  # fmt: skip
-        if failed:
-            link = f"runs/{d.name}/report.html"
-            assert link in reports and f"]({link})" in md
+            "result.json", "record.json", "ticks.json", "series.npz", "testbed.toml", "report.html"
+        }  # fmt: skip
+        link = f"runs/{d.name}/report.html"
+        assert link in reports and f"]({link})" in md
+        assert f'<script src="../../{plotly_js.name}">' in (d / "report.html").read_text()
         # the terrain beside its run is a testbed file the run can be walked on again
         walked_on = json.loads((d / "result.json").read_text())["testbed"]
         assert load_testbed(d / "testbed.toml").name == walked_on

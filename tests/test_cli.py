@@ -211,3 +211,36 @@ def test_verbosity_flags_set_the_log_level_once(tmp_path: Path) -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path
     )
     assert proc.stdout.split() == ["WARNING", "INFO", "DEBUG", "ERROR"], proc.stderr
+
+
+@pytest.mark.parametrize(("kind", "status"), [("Terminated", 143), ("KeyboardInterrupt", 130)])
+def test_a_stop_that_a_library_swallows_still_ends_the_command_as_a_stop(
+    kind: str, status: int, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A signal that lands in a C extension's first import comes out as an ImportError, and an
+    optional import (plotly's) swallows it: the command still ends as stopped, not as done or
+    with a traceback."""
+    import bt_probe.cli.trees as trees_cli
+    from bt_probe import errors
+    from bt_probe.cli.main import main
+
+    monkeypatch.setattr(errors, "_stops", [])
+    stop = errors.Terminated if kind == "Terminated" else KeyboardInterrupt
+
+    def swallowed(args: object) -> int:
+        try:
+            raise ImportError("initialization failed") from errors.request_stop(stop)
+        except ImportError:
+            return 0  # as `try: import pandas except ImportError: pandas = None` does
+
+    def turned_into_another_error(args: object) -> int:
+        raise ImportError("initialization failed") from errors.request_stop(stop)
+
+    for run in (swallowed, turned_into_another_error):
+        monkeypatch.setattr(errors, "_stops", [])
+        monkeypatch.setattr(trees_cli, "nodes", run)
+        assert main(["nodes"]) == status
+        assert capsys.readouterr().err.strip().endswith("robot left holding its pose")
+    monkeypatch.setattr(errors, "_stops", [])
+    monkeypatch.setattr(trees_cli, "nodes", lambda args: 0)
+    assert main(["nodes"]) == 0  # no stop asked for: the command's own status

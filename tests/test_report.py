@@ -85,7 +85,7 @@ def browser():
 
 def _fills(driver) -> list[str]:
     return driver.execute_script(
-        "return JSON.parse(document.getElementById('bt-data').textContent).node_ids"
+        "return window.btReport.data.node_ids"
         ".map(id => { const g = document.getElementById(id);"
         " const s = g && g.querySelector('polygon, ellipse, path');"
         " return s ? s.getAttribute('fill') : null; });"
@@ -142,6 +142,13 @@ def test_the_report_in_chromium(report: Path, browser) -> None:
         "return p.data[p.data.findIndex(d => d.name === 'feet now')].x.length"
     )
     assert feet == 6
+    # the time plots drew every tick of each series from the page's packed data
+    lengths = browser.execute_script(
+        "return document.getElementById('time').data.filter(d => d.meta && d.meta.series)"
+        ".map(d => [d.x.length, d.y.length])"
+    )
+    # 6 loads, 6 limits and the margin
+    assert len(lengths) == 13 and all(pair == [n, n] for pair in lengths)
     slider.send_keys(Keys.END)
     assert _fills(browser) != during_probe
     SHOTS.mkdir(parents=True, exist_ok=True)
@@ -175,6 +182,44 @@ def test_the_report_of_a_fall(tmp_path: Path, browser) -> None:
         ".filter(s => s.line && s.line.dash === 'dash').length"
     )
     assert dashed >= 1
+
+
+@needs_browser
+def test_reports_of_an_experiment_share_one_plotly(tmp_path: Path, browser) -> None:
+    """An experiment's reports load the one copy of Plotly beside its summary, a local file,
+    and work as the standalone page does."""
+    import plotly
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    out = tmp_path / "A"
+    done = subprocess.run(
+        [sys.executable, "-m", "bt_probe", "experiment", "A", "--runs", "2", "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    shared = out / f"plotly-{plotly.__version__}.min.js"
+    assert shared.read_text(encoding="utf-8") == plotly.offline.get_plotlyjs()
+    reports = sorted(out.glob("runs/*/report.html"))
+    assert len(reports) == len(list((out / "runs").iterdir())) > 0  # every run has one
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    for page in reports:
+        text = page.read_text(encoding="utf-8")
+        assert f'<script src="../../{shared.name}"></script>' in text
+        assert len(text) < len(shared.read_text(encoding="utf-8")) / 4
+        assert f"]({page.relative_to(out).as_posix()})" in md
+    browser.get(reports[0].as_uri())
+    WebDriverWait(browser, 60).until(
+        lambda d: d.execute_script("return !!window.btReport && window.btReport.tick() >= 0")
+    )
+    fetched = browser.execute_script(
+        "return performance.getEntriesByType('resource').map(e => e.name)"
+    )
+    assert [u for u in fetched if not u.startswith(("file:", "data:", "blob:"))] == []
+    assert browser.execute_script("return document.querySelector('script[src]').src") == (
+        shared.as_uri()
+    )
+    assert [e for e in browser.get_log("browser") if e["level"] == "SEVERE"] == []
+    assert browser.execute_script("return document.querySelectorAll('#time .main-svg').length") > 0
 
 
 def test_report_errors_are_one_line(tmp_path: Path) -> None:

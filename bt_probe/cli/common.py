@@ -217,12 +217,15 @@ def backend_options(args: argparse.Namespace) -> dict[str, Any]:
 
 def add_reports_argument(parser: argparse.ArgumentParser) -> None:
     """--reports: which runs of an experiment or campaign get a report.html."""
+    from bt_probe.run.report.per_run import DEFAULT_POLICY, REPORT_POLICIES
+
     parser.add_argument(
         "--reports",
-        choices=("failed", "all", "none"),
-        default="failed",
-        help="write runs/<run>/report.html for the runs that fell, timed out, faulted, raised "
-        "an alert or missed a collapse (failed, the default), for every run, or for none",
+        choices=REPORT_POLICIES,
+        default=DEFAULT_POLICY,
+        help="write runs/<run>/report.html for every run (all, the default; the reports share "
+        "one copy of Plotly's script), only for the runs that fell, timed out, faulted, raised "
+        "an alert or missed a collapse (failed), or for none",
     )
 
 

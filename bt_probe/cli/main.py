@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from bt_probe import __version__
 from bt_probe.cli import common
-from bt_probe.errors import BtProbeError, Terminated
+from bt_probe.errors import BtProbeError, Terminated, check_stop, request_stop, stop_requested
 
 
 @dataclass(frozen=True)
@@ -105,27 +105,48 @@ def build_parser(command: str | None = None) -> tuple[argparse.ArgumentParser, C
     return p, runner
 
 
-def _terminate(signum: int, frame: object) -> None:
-    raise Terminated
+def _on_signal(signum: int, frame: object) -> None:
+    raise request_stop(Terminated if signum == signal.SIGTERM else KeyboardInterrupt)
+
+
+def _install_signal_handlers() -> None:
+    """SIGTERM and Ctrl-C raise their stop, and note it (`bt_probe.errors.request_stop`).
+    A Ctrl-C that the shell has us ignore (a background job) stays ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    signal.signal(signal.SIGTERM, _on_signal)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_signal)
+
+
+def _stopped(exc: KeyboardInterrupt | type[KeyboardInterrupt]) -> int:
+    terminated = isinstance(exc, Terminated) or exc is Terminated
+    how, code = ("terminated", 143) if terminated else ("interrupted", 130)
+    print(f"bt-probe: {how}; robot left holding its pose", file=sys.stderr)
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)
+    _install_signal_handlers()
     try:
         parser, run = build_parser(chosen_command(argv))
         args = parser.parse_args(argv)
         common.setup_logging(args.verbose - args.quiet)
         assert run is not None  # argparse has refused any other command
-        return int(run(args))
+        code = int(run(args))
+        check_stop()  # a stop that was swallowed on the way still ends as a stop
+        return code
     except BtProbeError as exc:
         print(f"bt-probe: error: {str(exc).replace(chr(10), ' ')}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt as exc:
-        how, code = ("terminated", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
-        print(f"bt-probe: {how}; robot left holding its pose", file=sys.stderr)
-        return code
+        return _stopped(exc)
+    except Exception:
+        kind = stop_requested()
+        if kind is None:
+            raise
+        return _stopped(kind)  # the stop, turned into another error by the code it hit
 
 
 if __name__ == "__main__":

@@ -20,12 +20,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bt_probe.errors import check_stop
 from bt_probe.files import atomic
 from bt_probe.files.toml_check import Table
 from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
 from bt_probe.run.falls import explain_fall
-from bt_probe.run.report.per_run import reports_markdown, write_reports
+from bt_probe.run.report.per_run import (
+    DEFAULT_POLICY,
+    reports_markdown,
+    write_reports,
+    write_run_report,
+)
 from bt_probe.run.result import run_files, write_run
 from bt_probe.run.terrains import Terrain, TerrainParameters, terrain_set
 
@@ -174,11 +180,11 @@ def run_campaign(
     out: Path,
     engine: EngineSpec,
     on_progress: Callable[[CampaignProgress], None] | None = None,
-    reports: str = "failed",
+    reports: str = DEFAULT_POLICY,
 ) -> dict[str, Any]:
-    """Walk every run of `spec` not finished in `out` yet; write its directory as it comes
-    back; then a report.html for the runs `reports` picks (`bt_probe.run.report.per_run`)
-    and the summary of every run in `out` (finished before or now), linking them."""
+    """Walk every run of `spec` not finished in `out` yet; write its directory, and its
+    report.html if `reports` picks it (`bt_probe.run.report.per_run`), as it comes back;
+    then the summary of every run in `out` (finished before or now), linking the reports."""
     tasks = task_payloads(spec)
     runs = out / RUNS
     finished = {t["id"] for t in tasks if (runs / t["id"] / "result.json").is_file()}
@@ -195,6 +201,8 @@ def run_campaign(
                 on_progress(progress)
             for i, answer in eng.map(walk_task, todo):
                 _keep(runs, todo[i], docs[todo[i]["id"]], answer, failures, progress)
+                write_run_report(runs / todo[i]["id"], reports, out)
+                check_stop()
                 if on_progress:
                     on_progress(progress)
     finally:  # a stopped campaign still says what it walked, and what could not be
@@ -212,7 +220,8 @@ def run_campaign(
             }
         )
         atomic.write_json(out / SESSIONS, sessions)
-    written = write_reports([runs / t["id"] for t in tasks], reports)
+    # the runs finished by an earlier session of this campaign
+    written = write_reports([runs / t["id"] for t in tasks], reports, out)
     return summarise(spec, out, tasks, sessions, failures, (reports, written))
 
 

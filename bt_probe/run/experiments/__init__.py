@@ -27,7 +27,7 @@ from bt_probe.run.experiments.a import experiment_a
 from bt_probe.run.experiments.b import REGIONS, experiment_b
 from bt_probe.run.experiments.c import experiment_c
 from bt_probe.run.experiments.common import PAPER, START_JITTER, Progress, Settings
-from bt_probe.run.report.per_run import reports_markdown, write_reports
+from bt_probe.run.report.per_run import DEFAULT_POLICY, reports_markdown, write_reports
 
 
 def run_experiment(
@@ -37,7 +37,7 @@ def run_experiment(
     jitter: float = START_JITTER,
     progress: Progress | None = None,
     regions: Collection[str] = REGIONS,
-    reports: str = "failed",
+    reports: str = DEFAULT_POLICY,
 ) -> dict[str, Any]:
     """Run experiment A, B or C; writes DIR/summary.json and DIR/summary.md. `jitter` (m) is
     A's seeded start jitter; `regions` are B's regions to walk; `reports` which runs get a
@@ -51,7 +51,7 @@ def run_experiment(
     else:
         raise RunError(f"unknown experiment {name!r} (A, B or C)")
     run_dirs = sorted((out / "runs").iterdir()) if (out / "runs").is_dir() else []
-    written = write_reports(run_dirs, reports)
+    written = write_reports(run_dirs, reports, out)
     summary["reports"] = [p.relative_to(out).as_posix() for p in written]
     atomic.write_json(out / "summary.json", summary)
     md = (out / "summary.md").read_text(encoding="utf-8").rstrip("\n").split("\n")

@@ -1,8 +1,28 @@
 // bt-probe run report: one time cursor that moves every view (plan, time plots, tree).
-(function () {
+async function unpack(id) {  // gzipped JSON in base64 (page.py's _packed_json_script)
+  const text = document.getElementById(id).textContent.trim();
+  const bytes = Uint8Array.from(atob(text), (c) => c.charCodeAt(0));
+  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
+  return JSON.parse(await new Response(stream).text());
+}
+
+function column(D, ref) {  // a trace's meta.series entry: a column name, or [name, index]
+  return Array.isArray(ref) ? D[ref[0]][ref[1]] : D[ref];
+}
+
+function fillSeries(D, traces) {  // traces drawn from the page data carry no points of their own
+  traces.forEach((tr) => {
+    const ref = tr.meta && tr.meta.series;
+    if (ref) { tr.x = column(D, ref.x); tr.y = column(D, ref.y); }
+  });
+}
+
+(async function () {
   "use strict";
-  const D = JSON.parse(document.getElementById("bt-data").textContent);
+  const D = await unpack("bt-data");
   const F = JSON.parse(document.getElementById("bt-figures").textContent);
+  fillSeries(D, F.plan.data);
+  fillSeries(D, F.time.data);
   const COLOURS = {S: "#9be29b", F: "#f08c8c", R: "#ffd966", "-": "#ececec"};
   const NAMES = {S: "SUCCESS", F: "FAILURE", R: "RUNNING", "-": "not ticked"};
   const STATUS_WORDS = new Set(Object.values(NAMES));
@@ -107,7 +127,7 @@
       setTick(current + 5);
     }, 50);
   });
-  window.btReport = {setTick: setTick, tick: () => current, ticks: n};
+  window.btReport = {setTick: setTick, tick: () => current, ticks: n, data: D};
   setTick(D.start_tick);
   window.btReport.readyMs = performance.now();  // page drawn (bench/bench_report.py)
 })();

@@ -2,15 +2,15 @@
 
 Each figure is a plain dict (`fig.to_plotly_json()`), embedded in the page as JSON. Traces the
 time cursor moves have a `name` the page's script looks them up by (`CURSOR_TRACES`), and the
-time figure's first shape is the cursor line.
+time figure's first shape is the cursor line. Traces of a whole series carry no points: their
+`meta.series` names the page data's columns to draw (`{"x": "t", "y": ["load", 2]}`), so each
+column is written once however many traces share it, and Plotly does not validate thousands of
+points in Python.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
-
-import numpy as np
 
 from bt_probe.run.report.run_view import RunView
 
@@ -32,10 +32,9 @@ FOOTHOLD_SYMBOLS = {"start": "circle-open", "tested": "square", "rejected": "x"}
 CURSOR_TRACES = ("feet now", "support now", "CoM now")
 
 
-def _r(values: np.ndarray, digits: int) -> list[Any]:
-    """Rounded, with NaN and inf as None (JSON has neither)."""
-    out = np.round(np.asarray(values, dtype=float), digits)
-    return [None if not math.isfinite(v) else v for v in out.tolist()]
+def series_ref(x: str | list[Any], y: str | list[Any]) -> dict[str, Any]:
+    """A trace's `meta` naming its columns in the page data: a name, or [name, index]."""
+    return {"series": {"x": x, "y": y}}
 
 
 def plan_view(run: RunView) -> dict[str, Any]:
@@ -43,7 +42,7 @@ def plan_view(run: RunView) -> dict[str, Any]:
     path, and (moved by the cursor) the feet, their support polygon and the CoM."""
     import plotly.graph_objects as go
 
-    tb, rec, s = run.testbed, run.record, run.series
+    tb, rec = run.testbed, run.record
     fig = go.Figure()
     half = tb.width / 2.0
     fig.add_shape(
@@ -96,11 +95,11 @@ def plan_view(run: RunView) -> dict[str, Any]:
         if name not in shown:
             shown.add(name)
             fig.add_trace(_legend_swatch(name))
-    com = s["com"]
     fig.add_trace(
         go.Scatter(
-            x=_r(com[:, 0], 4),
-            y=_r(com[:, 1], 4),
+            x=[],
+            y=[],
+            meta=series_ref("cx", "cy"),
             mode="lines",
             name="CoM path",
             line={"color": "#1f3b73", "width": 1.5},
@@ -233,7 +232,6 @@ def time_view(run: RunView) -> dict[str, Any]:
         vertical_spacing=0.012,
         subplot_titles=[*(f"{leg}: load and limit (N)" for leg in legs), "stability margin (m)"],
     )
-    t = _r(s["t"], 3)
     fig.add_shape(
         type="line",
         x0=0,
@@ -248,8 +246,9 @@ def time_view(run: RunView) -> dict[str, Any]:
         row = i + 1
         fig.add_trace(
             go.Scatter(
-                x=t,
-                y=_r(s["load"][:, i], 2),
+                x=[],
+                y=[],
+                meta=series_ref("t", ["load", i]),
                 name=f"{leg} load",
                 mode="lines",
                 line={"color": "#1f77b4", "width": 1},
@@ -261,8 +260,9 @@ def time_view(run: RunView) -> dict[str, Any]:
         )
         fig.add_trace(
             go.Scatter(
-                x=t,
-                y=_r(s["limit"][:, i], 2),
+                x=[],
+                y=[],
+                meta=series_ref("t", ["limit", i]),
                 name=f"{leg} limit",
                 mode="lines",
                 line={"color": "#d62728", "width": 1, "dash": "dot"},
@@ -285,7 +285,12 @@ def time_view(run: RunView) -> dict[str, Any]:
                 )
     fig.add_trace(
         go.Scatter(
-            x=t, y=_r(s["margin"], 4), name="margin", mode="lines", line={"color": "#2e9e44"}
+            x=[],
+            y=[],
+            meta=series_ref("t", "margin"),
+            name="margin",
+            mode="lines",
+            line={"color": "#2e9e44"},
         ),
         row=rows,
         col=1,

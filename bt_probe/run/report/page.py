@@ -8,8 +8,12 @@ for the same. The tree is graphviz's SVG (`bt.render.svg_with_ids`), coloured by
 
 from __future__ import annotations
 
+import base64
+import gzip
 import html
 import json
+import math
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -48,12 +52,23 @@ def _figures_row(run: RunView) -> dict[str, Any]:
     return {"plan": plan_view(run), "time": time_view(run)}
 
 
+def _rounded(values: np.ndarray, digits: int) -> list[Any]:
+    """Rounded, with NaN and inf as None (JSON has neither)."""
+    out = np.round(np.asarray(values, dtype=float), digits)
+    return [None if not math.isfinite(v) else v for v in out.tolist()]
+
+
 def _data(run: RunView, node_ids: list[str]) -> dict[str, Any]:
+    """The columns the page's script draws and moves the cursor through, one entry per tick."""
     s, ticks = run.series, run.ticks
     rows = displayed(ticks["statuses"], ticks["ticked"], parents(list(run.tree.iterate())))
     feet = np.round(s["feet"].astype(float), 4)
+    legs = range(s["load"].shape[1])
     return {
         "t": np.round(s["t"], 4).tolist(),
+        "load": [_rounded(s["load"][:, i], 2) for i in legs],
+        "limit": [_rounded(s["limit"][:, i], 2) for i in legs],
+        "margin": _rounded(s["margin"], 4),
         "legs": [str(x) for x in s["legs"]],
         "fx": feet[:, :, 0].tolist(),
         "fy": feet[:, :, 1].tolist(),
@@ -72,6 +87,14 @@ def _json_script(element_id: str, data: Any) -> str:
     text = json.dumps(data, separators=(",", ":"), allow_nan=False, default=_plain)
     text = text.replace("</", "<\\/")  # a string can never close the script element
     return f'<script id="{element_id}" type="application/json">{text}</script>'
+
+
+def _packed_json_script(element_id: str, data: Any) -> str:
+    """`data` as gzipped JSON in base64, which the page unpacks with the browser's own
+    DecompressionStream: a tick-by-tick walk's columns shrink about fivefold."""
+    text = json.dumps(data, separators=(",", ":"), allow_nan=False, default=_plain)
+    packed = base64.b64encode(gzip.compress(text.encode("utf-8"), mtime=0)).decode("ascii")
+    return f'<script id="{element_id}" type="application/gzip+base64">{packed}</script>'
 
 
 def _plain(value: Any) -> Any:
@@ -154,12 +177,23 @@ def _probe_table(run: RunView) -> str:
     return f'<table id="probes"><thead>{head}</thead><tbody>{body}</tbody></table>'
 
 
-def report_html(run: RunView) -> str:
-    """The whole page for one run."""
+def plotly_js() -> str:
+    """Plotly's script, from the installed plotly package (never a CDN)."""
     try:
         import plotly.offline
     except ImportError:
         raise BtProbeError("bt-probe report needs plotly: pip install 'bt_probe[report]'") from None
+    return str(plotly.offline.get_plotlyjs())
+
+
+def report_html(run: RunView, plotly_src: str | None = None) -> str:
+    """The whole page for one run. Plotly's script is inside it, or, with `plotly_src`, loaded
+    from that relative path (the copy an experiment or campaign shares among its reports)."""
+    plotly = (
+        f"<script>{plotly_js()}</script>"
+        if plotly_src is None
+        else f'<script src="{html.escape(plotly_src)}"></script>'
+    )
     svg, node_ids = svg_with_ids(run.tree, title="")
     svg = svg[svg.index("<svg") :]  # graphviz's XML prolog and doctype do not belong in HTML
     script = resources.files("bt_probe.run.report").joinpath("cursor.js").read_text("utf-8")
@@ -173,7 +207,7 @@ def report_html(run: RunView) -> str:
         '<html lang="en"><head><meta charset="utf-8">',
         f"<title>bt-probe report: {html.escape(str(run.path))}</title>",
         f"<style>{_STYLE}</style>",
-        f"<script>{plotly.offline.get_plotlyjs()}</script>",
+        plotly,
         "</head><body>",
         _summary(run),
         '<div id="cursor-bar"><button id="play" type="button">play</button> ',
@@ -185,19 +219,26 @@ def report_html(run: RunView) -> str:
         "<h2>Probes</h2>",
         _probe_table(run),
         _json_script("bt-figures", _figures_row(run)),
-        _json_script("bt-data", _data(run, node_ids)),
+        _packed_json_script("bt-data", _data(run, node_ids)),
         f"<script>{script}</script>",
         "</body></html>",
     ]
     return "\n".join(parts)
 
 
-def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
-    """Write RUN's report (default RUN/report.html), whole or not at all; returns its path."""
+def write_report(
+    run_dir: str | Path, out: str | Path | None = None, plotly_file: Path | None = None
+) -> Path:
+    """Write RUN's report (default RUN/report.html), whole or not at all; returns its path.
+    With `plotly_file` (an existing plotly.min.js) the page loads that file instead of
+    carrying its own copy."""
     run_dir = Path(run_dir)
     path = Path(out) if out is not None else run_dir / "report.html"
     if path.suffix.lower() not in (".html", ".htm"):
         raise BtProbeError(f"{path}: a report is an .html file")
-    page = report_html(run_view(run_dir))
+    src = None
+    if plotly_file is not None:
+        src = Path(os.path.relpath(plotly_file.resolve(), path.resolve().parent)).as_posix()
+    page = report_html(run_view(run_dir), src)
     atomic.write_text(path, page)
     return path
