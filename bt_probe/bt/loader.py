@@ -16,11 +16,15 @@ What a file may hold:
 - Comments, and Groot2/BT.CPP metadata attributes (`editable`, `_fullpath`, `_uid`,
   `_description`), which are ignored.
 
-Refused with a "not supported" error, never ignored: BT.CPP scripting (`<Script>`,
-`<ScriptCondition>`, `<Precondition>`), the pre/post-condition attributes (`_skipIf`,
-`_successIf`, `_failureIf`, `_while`, `_onSuccess`, `_onFailure`, `_onHalted`, `_post`), v3's
-`__shared_blackboard` and `<SubTreePlus>`, `ros_pkg` includes, and any other attribute starting
-with `_`.
+BT.CPP scripting: `<Script code>`, `<ScriptCondition code>`, `<Precondition if else>` and
+the pre/post-condition attributes (`_skipIf`, `_successIf`, `_failureIf`, `_while`,
+`_onSuccess`, `_onFailure`, `_onHalted`, `_post`) on any node or `<SubTree>`. Literal scripts
+are parsed here (`bt_probe.bt.script`; an error is `file:line: attribute: column N: ...`), and
+their variables are scoped like `{key}` ports (`@key`: the main tree's). Conditions are
+installed by `bt_probe.bt.conditions`.
+
+Refused with a "not supported" error, never ignored: v3's `__shared_blackboard` and
+`<SubTreePlus>`, `ros_pkg` includes, and any other attribute starting with `_`.
 
 Main tree: `main` (the argument), else `main_tree_to_execute`, else the one obvious tree: the
 only `<BehaviorTree>` of the file given (or, if it has none, of all files read), else the only
@@ -48,7 +52,7 @@ from __future__ import annotations
 import difflib
 import os
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,8 +60,12 @@ from typing import Any
 import py_trees
 from py_trees.common import Status
 
+from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
+from bt_probe.bt.conditions import BoundScript, install_conditions
 from bt_probe.bt.ports import REQUIRED, Port, PortError, blackboard_reference
 from bt_probe.bt.registry import NodeMeta, NodeType, Registry
+from bt_probe.bt.script import Script, ScriptError, parse_script
+from bt_probe.bt.script_env import BlackboardEnvironment, KeyResolver, Literal
 from bt_probe.bt.xml_reader import Element, TreeError, parse_file
 from bt_probe.errors import BtProbeError
 
@@ -81,7 +89,7 @@ EXPLICIT_TAGS = ("Action", "Condition", "Control", "Decorator")
 MODEL_TAGS = (*EXPLICIT_TAGS, "SubTree")
 #: Attributes Groot2 / BT.CPP write as metadata: accepted anywhere and ignored.
 METADATA_ATTRS = frozenset({"editable", "_fullpath", "_uid", "_description"})
-#: BT.CPP pre/post-condition scripts: refused.
+#: BT.CPP's pre/post-condition scripts (`bt_probe.bt.conditions`).
 SCRIPT_ATTRS = (
     "_skipIf",
     "_successIf",
@@ -92,11 +100,21 @@ SCRIPT_ATTRS = (
     "_onHalted",
     "_post",
 )
-#: BT.CPP's scripting nodes: refused unless a registered node type takes the name.
-SCRIPT_NODES = frozenset({"Script", "ScriptCondition", "Precondition"})
+#: The ports that hold a script, by node type: parsed at load time when literal.
+SCRIPT_PORTS: dict[str, tuple[str, ...]] = {
+    "Script": ("code",),
+    "ScriptCondition": ("code",),
+    "Precondition": ("if",),
+}
 #: BT.CPP v4 built-ins, to tell "not supported" from "unknown" when the registry lacks one.
 BTCPP_BUILTINS = frozenset(
     {
+        "Precondition",
+        "ScriptCondition",
+        "Script",
+        "TryCatch",
+        "AsyncFallback",
+        "AsyncSequence",
         "AlwaysFailure",
         "AlwaysSuccess",
         "SetBlackboard",
@@ -140,7 +158,15 @@ BTCPP_BUILTINS = frozenset(
 )
 #: Ports that name a blackboard entry by its bare name (BT.CPP's `output_key="the_answer"`):
 #: inside a SubTree the name is rewritten like a `{key}`, so SubTree scoping holds for them.
-KEY_NAME_PORTS = frozenset({("SetBlackboard", "output_key"), ("UnsetBlackboard", "key")})
+KEY_NAME_PORTS = frozenset(
+    {
+        ("SetBlackboard", "output_key"),
+        ("UnsetBlackboard", "key"),
+        ("WasEntryUpdated", "entry"),
+        ("SkipUnlessUpdated", "entry"),
+        ("WaitValueUpdate", "entry"),
+    }
+)
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ROOT_ATTRS = ("BTCPP_format", "main_tree_to_execute")
 _BOOL_TEXT = {"true": True, "1": True, "false": False, "0": False}
@@ -220,7 +246,13 @@ class SubTreeNode(py_trees.decorators.Decorator):
         self.autoremap = autoremap
         self.key_prefix = key_prefix
 
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        clear_skipped(self)
+        yield from super().tick()
+
     def update(self) -> Status:
+        if was_skipped(self.decorated):
+            return mark_skipped(self)
         return self.decorated.status
 
 
@@ -291,6 +323,19 @@ class _Scope:
         if self.autoremap and not key.startswith("_"):
             return self.parent.resolve(key)
         return _Value("{" + self.prefix + key + "}")
+
+
+def _script_keys(scope: _Scope) -> KeyResolver:
+    """How a script's variables in `scope` become blackboard keys (`@name`: the main tree's)."""
+
+    def resolve(name: str, root: bool) -> str | Literal:
+        if root:
+            return name
+        text = scope.resolve(name).text
+        key = blackboard_reference(text) if text.startswith("{") else None
+        return key if key is not None else Literal(text)
+
+    return resolve
 
 
 def _sanitize(text: str) -> str:
@@ -697,6 +742,7 @@ class _Loader:
         keys: set[str] = set()
         for el in tdef.body.iter():
             subtree = el.tag == "SubTree"
+            keys |= self._script_keys_used(el)
             for name, value in el.attrs.items():
                 if name in ("ID", "name") or name.startswith("_") or name in METADATA_ATTRS:
                     continue
@@ -717,6 +763,21 @@ class _Loader:
         if model is not None and model.tag == "SubTree":
             keys |= set(model.ports)
         self._keys_memo[tid] = keys
+        return keys
+
+    def _script_keys_used(self, el: Element) -> set[str]:
+        """The (non-root) variables the element's scripts read or write; a script that does
+        not parse has none here (its error is reported where the node is built)."""
+        node_type = el.get("ID") if el.tag in EXPLICIT_TAGS else el.tag
+        texts = [v for n, v in el.attrs.items() if n in SCRIPT_ATTRS]
+        texts += [el.attrs[p] for p in SCRIPT_PORTS.get(node_type or "", ()) if p in el.attrs]
+        keys: set[str] = set()
+        for text in texts:
+            try:
+                script = parse_script(text, self.registry.enums)
+            except ScriptError:
+                continue
+            keys |= {name for name, root in script.variables() if not root}
         return keys
 
     # -- phase 5: expand and build ------------------------------------------------------------
@@ -751,6 +812,7 @@ class _Loader:
 
         failed = False
         written: dict[str, str] = {}
+        conditions: dict[str, str] = {}
         for name, value in el.attrs.items():
             if name == "name" or (explicit and name == "ID"):
                 continue
@@ -758,8 +820,7 @@ class _Loader:
                 written[name] = value
                 continue
             if name in SCRIPT_ATTRS:
-                self.at(el, f"{name} is not supported: bt_probe does not run BT.CPP scripts")
-                failed = True
+                conditions[name] = value
             elif name in METADATA_ATTRS:
                 continue
             elif name == "_autoremap":
@@ -796,6 +857,12 @@ class _Loader:
             if port.required and port.name not in written:
                 self.at(el, f"{type_name_}: missing required port '{port.name}'")
                 failed = True
+        for name in SCRIPT_PORTS.get(nt.name, ()):
+            code = parsed.get(name)
+            if isinstance(code, str) and blackboard_reference(code) is None:
+                failed |= self._parse_script(el, f"{type_name_} port '{name}'", code) is None
+        bound = self._bind_conditions(el, scope, conditions)
+        failed |= bound is None
 
         children = [self.node(c, scope) for c in el.children]
         n = len(el.children)
@@ -829,7 +896,39 @@ class _Loader:
             line=el.line,
         )
         behaviour.bt_local_ports = dict(written)  # type: ignore[attr-defined]
+        bind_scripts = getattr(behaviour, "bind_scripts", None)
+        if callable(bind_scripts):  # Script, ScriptCondition, Precondition
+            bind_scripts(BlackboardEnvironment(_script_keys(scope)), self.registry.enums)
+        bind_enums = getattr(behaviour, "bind_enums", None)
+        if callable(bind_enums):  # SwitchN: cases may name enums
+            bind_enums(self.registry.enums)
+        assert bound is not None
+        install_conditions(behaviour, bound)
         return behaviour
+
+    def _parse_script(self, el: Element, what: str, text: str) -> Script | None:
+        """`text` parsed, or None with the error reported as file:line: what: column N: ..."""
+        try:
+            return parse_script(text, self.registry.enums)
+        except ScriptError as e:
+            self.at(el, f"{what}: column {e.column}: {e.message}")
+            return None
+
+    def _bind_conditions(
+        self, el: Element, scope: _Scope, conditions: dict[str, str]
+    ) -> dict[str, BoundScript] | None:
+        """The element's pre/post-condition scripts parsed and bound to `scope`'s keys; None
+        when one does not parse (each error reported)."""
+        bound: dict[str, BoundScript] = {}
+        ok = True
+        env = BlackboardEnvironment(_script_keys(scope)) if conditions else None
+        for name, text in conditions.items():
+            script = self._parse_script(el, name, text)
+            if script is None:
+                ok = False
+            elif env is not None:
+                bound[name] = BoundScript(script, env, f"{el.file}:{el.line}: <{el.tag}> {name}")
+        return bound if ok else None
 
     def _children_check(self, nt: NodeType) -> Callable[[str, Any, int], Any] | None:
         """The built-ins' `validate_children(name, ports, n)` for a built-in node, else None.
@@ -848,8 +947,6 @@ class _Loader:
     def _unknown(self, el: Element, name: str) -> None:
         if name in self.trees:
             self.at(el, f'<{name}> names a BehaviorTree: write <SubTree ID="{name}"/>')
-        elif name in SCRIPT_NODES:
-            self.at(el, f"<{name}> is not supported: bt_probe does not run BT.CPP scripts")
         elif name == "SubTreePlus":
             self.at(el, '<SubTreePlus> is not supported: use <SubTree> with _autoremap="true"')
         elif name in BTCPP_BUILTINS:
@@ -953,6 +1050,7 @@ class _Loader:
             return None
         autoremap = False
         local: dict[str, str] = {}
+        conditions: dict[str, str] = {}
         for name, value in el.attrs.items():
             if name in ("ID", "name"):
                 continue
@@ -964,8 +1062,7 @@ class _Loader:
                 else:
                     autoremap = flag
             elif name in SCRIPT_ATTRS:
-                self.at(el, f"{name} is not supported: bt_probe does not run BT.CPP scripts")
-                failed = True
+                conditions[name] = value
             elif name == "__shared_blackboard":
                 self.at(
                     el, '__shared_blackboard (BT.CPP v3) is not supported: use _autoremap="true"'
@@ -1022,7 +1119,8 @@ class _Loader:
             if v.origin is None and blackboard_reference(v.text) is None:
                 v = _Value(v.text, (el.file, el.line), f'{where}="{v.text}"')
             remap[name] = v
-        if failed:
+        bound = self._bind_conditions(el, scope, conditions)  # the parent's keys, as BT.CPP
+        if failed or bound is None:
             self._expand_for_errors(sid, scope, remap, autoremap)
             return None
 
@@ -1046,6 +1144,7 @@ class _Loader:
             line=el.line,
         )
         node.bt_local_ports = dict(local)  # type: ignore[attr-defined]
+        install_conditions(node, bound)
         return node
 
     def _expand_for_errors(

@@ -81,8 +81,20 @@ class Registry:
 
     def __init__(self, types: Iterable[NodeType] = ()) -> None:
         self._types: dict[str, NodeType] = {}
+        #: Names scripts read as integers (BT.CPP's `registerScriptingEnum`).
+        self.enums: dict[str, int] = {}
         for t in types:
             self.add(t)
+
+    def register_enum(self, name: str, value: int) -> None:
+        """Let scripts write `name` for `value`; the same name twice must keep its value."""
+        if not name.isidentifier():
+            raise ValueError(f"enum name {name!r} is not an identifier")
+        old = self.enums.setdefault(name, int(value))
+        if old != value:
+            raise ValueError(
+                f"enum {name!r} is registered twice with different values: {old} and {value}"
+            )
 
     def add(self, node_type: NodeType) -> None:
         if node_type.name in self._types:

@@ -7,11 +7,20 @@ once it knows a node's literal ports and how many children it has (each type's o
 also on the NodeType as `check`).
 
 Controls (min 1 child, any number): Sequence, ReactiveSequence, SequenceWithMemory, Fallback,
-ReactiveFallback, Parallel; IfThenElse and WhileDoElse take 2 or 3. Decorators (exactly one
-child): Inverter, ForceSuccess, ForceFailure, RetryUntilSuccessful, Repeat, Timeout, Delay,
-RunOnce, KeepRunningUntilFailure. Leaves: AlwaysSuccess, AlwaysFailure, SetBlackboard,
-UnsetBlackboard, Sleep. Timeout, Delay and Sleep run on the backend's clock
-(`setup(clock=...)` or `setup(robot=...)`, see `bt_probe.bt.builtins.clock`).
+ReactiveFallback, AsyncSequence, AsyncFallback, Parallel, ParallelAll; IfThenElse and
+WhileDoElse take 2 or 3; TryCatch at least 2; SwitchN (Switch2 ... Switch6) exactly N + 1.
+Decorators (exactly one child): Inverter, ForceSuccess, ForceFailure, RetryUntilSuccessful,
+Repeat, Timeout, Delay, RunOnce, KeepRunningUntilFailure, LoopInt, LoopDouble, LoopString,
+LoopBool, SkipUnlessUpdated, WaitValueUpdate. Leaves: AlwaysSuccess, AlwaysFailure,
+SetBlackboard, UnsetBlackboard, Sleep, WasEntryUpdated. Scripting (BT.CPP's script
+language, `bt_probe.bt.builtins.scripting`): Script, ScriptCondition and the decorator
+Precondition. Timeout, Delay and Sleep run on the backend's clock (`setup(clock=...)` or
+`setup(robot=...)`, see `bt_probe.bt.builtins.clock`). WasEntryUpdated, SkipUnlessUpdated and
+WaitValueUpdate see blackboard writes through the write stamps of
+`bt_probe.bt.builtins.write_stamps`.
+
+That is every node BT.CPP 4.10's BehaviorTreeFactory registers (listed in
+tests/data/btcpp_4_10_builtins.json) but SubTree, which the loader expands itself.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from typing import Any
 
 import py_trees
 
+from bt_probe.bt.builtins.async_controls import AsyncFallback, AsyncSequence
 from bt_probe.bt.builtins.clock import ClockError, clock_from_setup
 from bt_probe.bt.builtins.controls import (
     Fallback,
@@ -47,6 +57,11 @@ from bt_probe.bt.builtins.decorators import (
     RunOnce,
     Timeout,
 )
+from bt_probe.bt.builtins.entry_updates import (
+    SkipUnlessUpdated,
+    WaitValueUpdate,
+    WasEntryUpdated,
+)
 from bt_probe.bt.builtins.leaves import (
     AlwaysFailure,
     AlwaysSuccess,
@@ -54,6 +69,11 @@ from bt_probe.bt.builtins.leaves import (
     Sleep,
     UnsetBlackboard,
 )
+from bt_probe.bt.builtins.loops import LoopBool, LoopDouble, LoopInt, LoopString
+from bt_probe.bt.builtins.parallel_all import ParallelAll, max_failures_error
+from bt_probe.bt.builtins.scripting import Precondition, Script, ScriptCondition
+from bt_probe.bt.builtins.switch import Switch2, Switch3, Switch4, Switch5, Switch6
+from bt_probe.bt.builtins.try_catch import TryCatch
 from bt_probe.bt.ports import Kind
 from bt_probe.bt.registry import NodeType
 
@@ -61,6 +81,8 @@ __all__ = [
     "RUN_ONCE_SKIPPED",
     "AlwaysFailure",
     "AlwaysSuccess",
+    "AsyncFallback",
+    "AsyncSequence",
     "BuiltinNodeType",
     "ClockError",
     "Delay",
@@ -70,7 +92,12 @@ __all__ = [
     "IfThenElse",
     "Inverter",
     "KeepRunningUntilFailure",
+    "LoopBool",
+    "LoopDouble",
+    "LoopInt",
+    "LoopString",
     "Parallel",
+    "ParallelAll",
     "ReactiveFallback",
     "ReactiveSequence",
     "Repeat",
@@ -79,9 +106,18 @@ __all__ = [
     "Sequence",
     "SequenceWithMemory",
     "SetBlackboard",
+    "SkipUnlessUpdated",
     "Sleep",
+    "Switch2",
+    "Switch3",
+    "Switch4",
+    "Switch5",
+    "Switch6",
     "Timeout",
+    "TryCatch",
     "UnsetBlackboard",
+    "WaitValueUpdate",
+    "WasEntryUpdated",
     "WhileDoElse",
     "builtin_types",
     "clock_from_setup",
@@ -187,8 +223,17 @@ def builtin_types() -> list[NodeType]:
         _control(Fallback),
         _control(ReactiveFallback),
         _control(Parallel, check=_check_parallel),
+        _control(AsyncSequence),
+        _control(AsyncFallback),
+        _control(ParallelAll, check=max_failures_error),
         _control(IfThenElse, 2, 3),
         _control(WhileDoElse, 2, 3),
+        _control(TryCatch, 2),
+        _control(Switch2, 3, 3),
+        _control(Switch3, 4, 4),
+        _control(Switch4, 5, 5),
+        _control(Switch5, 6, 6),
+        _control(Switch6, 7, 7),
         _decorator(Inverter),
         _decorator(ForceSuccess),
         _decorator(ForceFailure),
@@ -198,11 +243,21 @@ def builtin_types() -> list[NodeType]:
         _decorator(Delay),
         _decorator(RunOnce),
         _decorator(KeepRunningUntilFailure),
+        _decorator(LoopInt),
+        _decorator(LoopDouble),
+        _decorator(LoopString),
+        _decorator(LoopBool),
+        _decorator(SkipUnlessUpdated),
+        _decorator(WaitValueUpdate),
         _leaf(AlwaysSuccess),
         _leaf(AlwaysFailure),
         _leaf(SetBlackboard),
         _leaf(UnsetBlackboard),
         _leaf(Sleep),
+        _leaf(Script),
+        _leaf(ScriptCondition, "Condition"),
+        _decorator(Precondition),
+        _leaf(WasEntryUpdated),
     ]
 
 

@@ -24,6 +24,7 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Access, Status
 
+from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
 from bt_probe.bt.ports import Port, PortBindings, PortError, bind_ports
 
 __all__ = [
@@ -99,22 +100,44 @@ def _halt_running(children: Iterable[Behaviour]) -> None:
 # Sequences
 
 
-class Sequence(py_trees.composites.Sequence):
+class _SkippedWhenAllAre(py_trees.composites.Composite):
+    """Mixin for py_trees' sequences: a success in which every child was skipped is SKIPPED.
+
+    py_trees' Sequence already goes on past a skipped child (it is a SUCCESS with
+    `bt_skipped`). When the sequence succeeds, each child has been ticked once in this
+    activation (memory) or this tick (reactive) and still holds its result. The mark is set
+    in `stop`, which the Sequence calls just before it hands its result to its parent.
+    """
+
+    def stop(self, new_status: Status = Status.INVALID) -> None:
+        skipped = (
+            new_status == Status.SUCCESS
+            and bool(self.children)
+            and all(was_skipped(c) for c in self.children)
+        )
+        super().stop(new_status)
+        if skipped:
+            mark_skipped(self)
+        else:
+            clear_skipped(self)
+
+
+class Sequence(_SkippedWhenAllAre, py_trees.composites.Sequence):
     """Ticks children in order; resumes a RUNNING child; a FAILURE restarts from the first.
 
     BT.CPP `Sequence` is py_trees' `Sequence(memory=True)`: while a child is RUNNING the next
     tick resumes at that child (earlier children are not re-ticked); when a child fails the
     sequence fails and the next tick starts again from the first child; when all succeed it
     succeeds and restarts next time. Halting it halts the running child and resets it to the
-    first child, as BT.CPP's `SequenceNode::halt` does. No difference from BT.CPP beyond SKIPPED,
-    which py_trees has no status for.
+    first child, as BT.CPP's `SequenceNode::halt` does. A skipped child counts as done; a
+    Sequence whose children were all skipped is itself skipped (`_SkippedWhenAllAre`).
     """
 
     def __init__(self, name: str = "Sequence", children: Children = None):
         super().__init__(name=name, memory=True, children=children)
 
 
-class ReactiveSequence(py_trees.composites.Sequence):
+class ReactiveSequence(_SkippedWhenAllAre, py_trees.composites.Sequence):
     """Ticks children from the first on every tick; halts a later running child when an
     earlier one fails or runs.
 
@@ -123,6 +146,7 @@ class ReactiveSequence(py_trees.composites.Sequence):
     children after it are halted (a later child that was RUNNING gets `stop(INVALID)`), which
     is what BT.CPP's "halt every other child" amounts to (the earlier ones have finished).
     BT.CPP can optionally throw when two different children return RUNNING; this does not.
+    Skipped children count as done; all of them skipped makes the node skipped.
     """
 
     def __init__(self, name: str = "ReactiveSequence", children: Children = None):
@@ -144,9 +168,12 @@ class SequenceWithMemory(py_trees.composites.Composite):
     def __init__(self, name: str = "SequenceWithMemory", children: Children = None):
         super().__init__(name=name, children=children)
         self.index = 0
+        self.skipped_count = 0
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
+            self.skipped_count = 0
             self.initialise()
         while self.index < len(self.children):
             child = self.children[self.index]
@@ -161,10 +188,13 @@ class SequenceWithMemory(py_trees.composites.Composite):
                 self.stop(Status.FAILURE)
                 yield self
                 return
+            self.skipped_count += was_skipped(child)
             self.index += 1
         self.index = 0
         self.feedback_message = ""
-        self.stop(Status.SUCCESS)
+        all_skipped = self.skipped_count == len(self.children)
+        self.skipped_count = 0
+        self.stop(mark_skipped(self) if all_skipped else Status.SUCCESS)
         yield self
 
 
@@ -172,28 +202,87 @@ class SequenceWithMemory(py_trees.composites.Composite):
 # Fallbacks
 
 
-class Fallback(py_trees.composites.Selector):
+class _Fallback(py_trees.composites.Selector):
+    """BT.CPP's fallbacks on py_trees' Selector, with SKIPPED: a skipped child is passed over
+    like a failed one, and a fallback whose children were all skipped is itself skipped.
+
+    With `memory` (Fallback) a RUNNING child is resumed on the next tick and the children
+    before it are not ticked again; without (ReactiveFallback) every tick starts at the first
+    child. A child that runs or succeeds halts (`stop(INVALID)`) the children after it that
+    have a status, as py_trees' Selector does.
+    """
+
+    def __init__(self, name: str, memory: bool, children: Children = None):
+        super().__init__(name=name, memory=memory, children=children)
+        self.skipped_count = 0
+
+    def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
+        if self.status != Status.RUNNING:
+            self.current_child = self.children[0] if self.children else None
+            self.skipped_count = 0
+            self.initialise()
+        if not self.children:
+            self.current_child = None
+            self.stop(Status.FAILURE)
+            yield self
+            return
+        start = 0
+        if self.memory and self.current_child is not None:
+            start = self.children.index(self.current_child)
+            for earlier in self.children[:start]:
+                _reset(earlier)
+        else:
+            self.skipped_count = 0  # reactive: this tick's children only
+        previous = self.current_child
+        for index in range(start, len(self.children)):
+            child = self.children[index]
+            yield from child.tick()
+            if was_skipped(child):
+                self.skipped_count += 1
+                continue
+            if child.status in (Status.RUNNING, Status.SUCCESS):
+                self.current_child = child
+                if previous is not child:  # a new child took over: halt the ones after it
+                    for later in self.children[index + 1 :]:
+                        _reset(later)
+                if child.status == Status.SUCCESS:
+                    self.stop(Status.SUCCESS)
+                else:
+                    self.status = Status.RUNNING
+                yield self
+                return
+        all_skipped = self.skipped_count == len(self.children)
+        self.skipped_count = 0
+        self.stop(mark_skipped(self) if all_skipped else Status.FAILURE)
+        self.current_child = self.children[-1]
+        yield self
+
+
+class Fallback(_Fallback):
     """Ticks children in order until one succeeds; resumes a RUNNING child; restarts after it
     finishes.
 
-    BT.CPP `Fallback` is py_trees' `Selector(memory=True)`: a RUNNING child is resumed on the
-    next tick without re-ticking the children before it; a SUCCESS ends the fallback with
-    SUCCESS, all children failing ends it with FAILURE, and either way the next tick starts
-    from the first child. No difference from BT.CPP beyond SKIPPED.
+    BT.CPP `Fallback` (fallback_node.cpp) is py_trees' `Selector(memory=True)`: a RUNNING
+    child is resumed on the next tick without re-ticking the children before it; a SUCCESS
+    ends the fallback with SUCCESS, all children failing ends it with FAILURE, and either way
+    the next tick starts from the first child. A skipped child is passed over; all of them
+    skipped makes the fallback skipped.
     """
 
     def __init__(self, name: str = "Fallback", children: Children = None):
         super().__init__(name=name, memory=True, children=children)
 
 
-class ReactiveFallback(py_trees.composites.Selector):
+class ReactiveFallback(_Fallback):
     """Ticks children from the first on every tick; halts a later running child when an
     earlier one succeeds or runs.
 
-    BT.CPP `ReactiveFallback` is py_trees' `Selector(memory=False)` (priority interrupts): when
-    a higher-priority child returns RUNNING or SUCCESS, the lower-priority child that was
-    running is halted (`stop(INVALID)`). BT.CPP can optionally throw when two different
-    children return RUNNING; this does not.
+    BT.CPP `ReactiveFallback` (reactive_fallback.cpp) is py_trees' `Selector(memory=False)`
+    (priority interrupts): when a higher-priority child returns RUNNING or SUCCESS, the
+    lower-priority child that was running is halted (`stop(INVALID)`). BT.CPP can optionally
+    throw when two different children return RUNNING; this does not. Skipped children are
+    passed over; all of them skipped in one tick makes the node skipped.
     """
 
     def __init__(self, name: str = "ReactiveFallback", children: Children = None):
@@ -238,6 +327,9 @@ class Parallel(PortReader, py_trees.composites.Composite):
     - SUCCESS when successes >= success threshold. FAILURE when failures reach the failure
       threshold, or when N - failures < success threshold (success has become impossible).
     - On finishing, the children still RUNNING are halted (`stop(INVALID)`).
+    - A skipped child is not done: it is ticked again next tick. With a negative
+      `success_count`, this tick's skipped children count towards success; when every
+      child is skipped the Parallel is skipped.
     - A threshold larger than N is an error: the loader reports literals at load time (see
       `bt_probe.bt.builtins.validate_children`); a `{key}` count is checked when the node starts
       and raises PortError.
@@ -273,6 +365,7 @@ class Parallel(PortReader, py_trees.composites.Composite):
         self.failures = 0
         self.success_threshold = 0
         self.failure_threshold = 0
+        self.success_counts_skipped = False
 
     def initialise(self) -> None:
         n = len(self.children)
@@ -285,28 +378,35 @@ class Parallel(PortReader, py_trees.composites.Composite):
             thresholds[port] = parallel_threshold(count, n)
         self.success_threshold = thresholds["success_count"]
         self.failure_threshold = thresholds["failure_count"]
+        self.success_counts_skipped = self.read_port("success_count") < 0
         self.completed = set()
         self.successes = 0
         self.failures = 0
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
             for child in self.children:
                 _reset(child)
             self.current_child = None
             self.initialise()
         n = len(self.children)
+        skipped = 0  # this tick's: a skipped child is ticked again next tick
         for i, child in enumerate(self.children):
             if i not in self.completed:
                 self.current_child = child
                 yield from child.tick()
-                if child.status == Status.SUCCESS:
+                if was_skipped(child):
+                    skipped += 1
+                elif child.status == Status.SUCCESS:
                     self.completed.add(i)
                     self.successes += 1
                 elif child.status in (Status.FAILURE, Status.INVALID):
                     self.completed.add(i)
                     self.failures += 1
-            if self.successes >= self.success_threshold:
+            if self.successes >= self.success_threshold or (
+                self.success_counts_skipped and self.successes + skipped >= self.success_threshold
+            ):
                 yield from self._finish(Status.SUCCESS)
                 return
             if n - self.failures < self.success_threshold or (
@@ -315,7 +415,10 @@ class Parallel(PortReader, py_trees.composites.Composite):
                 yield from self._finish(Status.FAILURE)
                 return
         self.feedback_message = f"{self.successes} succeeded, {self.failures} failed of {n}"
-        self.status = Status.RUNNING
+        if skipped == n:  # every child skipped
+            self.stop(mark_skipped(self))
+        else:
+            self.status = Status.RUNNING
         yield self
 
     def _finish(self, status: Status) -> Iterator[Behaviour]:

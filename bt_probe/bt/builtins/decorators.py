@@ -28,6 +28,7 @@ from py_trees.common import Status
 
 from bt_probe.bt.builtins.clock import Clock, clock_from_setup, require_clock
 from bt_probe.bt.builtins.controls import PortReader
+from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
 from bt_probe.bt.ports import Port
 
 __all__ = [
@@ -50,7 +51,8 @@ __all__ = [
 #: forever too, but lets the tree (and the robot's control period) breathe.
 MAX_SYNC_LOOPS = 10_000
 
-#: The status RunOnce(then_skip=true) returns once its child has run (BT.CPP: SKIPPED).
+#: The py_trees status RunOnce(then_skip=true) returns once its child has run, with
+#: `bt_skipped` set (BT.CPP: SKIPPED).
 RUN_ONCE_SKIPPED = Status.SUCCESS
 
 _EPS_MS = 1e-6  # floating-point slack when comparing elapsed milliseconds
@@ -60,30 +62,44 @@ def _who(node: Behaviour) -> str:
     return f"{type(node).__name__} '{node.name}'"
 
 
-class Inverter(py_trees.decorators.Inverter):
-    """SUCCESS -> FAILURE, FAILURE -> SUCCESS, RUNNING passes through.
+class PassesSkip(py_trees.decorators.Decorator):
+    """Mixin for a decorator that returns SKIPPED when its child is skipped, as BT.CPP's
+    Inverter, ForceSuccess, ForceFailure and a SubTree do (`bt_probe.bt.builtins.skipping`)."""
 
-    BT.CPP `Inverter` (inverter_node.cpp); the same as py_trees' Inverter.
+    def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
+        yield from super().tick()
+
+    def update(self) -> Status:
+        if was_skipped(self.decorated):
+            return mark_skipped(self)
+        return super().update()
+
+
+class Inverter(PassesSkip, py_trees.decorators.Inverter):
+    """SUCCESS -> FAILURE, FAILURE -> SUCCESS, RUNNING and SKIPPED pass through.
+
+    BT.CPP `Inverter` (inverter_node.cpp); py_trees' Inverter, with SKIPPED.
     """
 
     def __init__(self, name: str, child: Behaviour):
         super().__init__(name=name, child=child)
 
 
-class ForceSuccess(py_trees.decorators.FailureIsSuccess):
-    """A finished child gives SUCCESS; RUNNING passes through.
+class ForceSuccess(PassesSkip, py_trees.decorators.FailureIsSuccess):
+    """A finished child gives SUCCESS; RUNNING and SKIPPED pass through.
 
-    BT.CPP `ForceSuccess` (force_success_node.h) is py_trees' FailureIsSuccess.
+    BT.CPP `ForceSuccess` (force_success_node.h) is py_trees' FailureIsSuccess, with SKIPPED.
     """
 
     def __init__(self, name: str, child: Behaviour):
         super().__init__(name=name, child=child)
 
 
-class ForceFailure(py_trees.decorators.SuccessIsFailure):
-    """A finished child gives FAILURE; RUNNING passes through.
+class ForceFailure(PassesSkip, py_trees.decorators.SuccessIsFailure):
+    """A finished child gives FAILURE; RUNNING and SKIPPED pass through.
 
-    BT.CPP `ForceFailure` (force_failure_node.h) is py_trees' SuccessIsFailure.
+    BT.CPP `ForceFailure` (force_failure_node.h) is py_trees' SuccessIsFailure, with SKIPPED.
     """
 
     def __init__(self, name: str, child: Behaviour):
@@ -94,8 +110,8 @@ class KeepRunningUntilFailure(py_trees.decorators.Decorator):
     """RUNNING while the child succeeds (it is restarted each tick); FAILURE when it fails.
 
     BT.CPP `KeepRunningUntilFailure` (keep_running_until_failure_node.h): child SUCCESS ->
-    reset the child, return RUNNING; child FAILURE -> FAILURE; child RUNNING -> RUNNING. A
-    child that succeeded is initialised afresh on the next tick.
+    reset the child, return RUNNING; child FAILURE -> FAILURE; child RUNNING (or SKIPPED) ->
+    RUNNING. A child that succeeded is initialised afresh on the next tick.
     """
 
     def __init__(self, name: str, child: Behaviour):
@@ -132,12 +148,18 @@ class _Looping(PortReader, py_trees.decorators.Decorator):
         return self.limit == -1 or self.count < self.limit
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
             self.initialise()
         loops = 0
         while self._more():
             yield from self.decorated.tick()
             child_status = self.decorated.status
+            if was_skipped(self.decorated):  # BT.CPP: reset the child, return SKIPPED
+                self.feedback_message = f"child skipped after {self.count} loops"
+                self.stop(mark_skipped(self))
+                yield self
+                return
             if child_status == Status.RUNNING:
                 self.feedback_message = f"{self.count} done, child running"
                 self.status = Status.RUNNING
@@ -243,6 +265,8 @@ class _Clocked(PortReader, py_trees.decorators.Decorator):
         child_status = self.decorated.status
         if child_status == Status.RUNNING:
             self.status = Status.RUNNING
+        elif was_skipped(self.decorated):
+            self.stop(mark_skipped(self))
         else:
             self.stop(Status.SUCCESS if child_status == Status.SUCCESS else Status.FAILURE)
         yield self
@@ -277,6 +301,7 @@ class Timeout(_Clocked):
         self._start("msec")
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
             self.initialise()
         elif (
@@ -320,6 +345,7 @@ class Delay(_Clocked):
         self.delay_complete = False
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
             self.initialise()
         if not self.delay_complete:
@@ -335,20 +361,12 @@ class Delay(_Clocked):
 
 class RunOnce(PortReader, py_trees.decorators.Decorator):
     """Tick the child until it finishes once; afterwards never tick it again and return
-    SUCCESS (then_skip=true, BT.CPP: SKIPPED) or the child's stored result (then_skip=false).
+    SKIPPED (then_skip=true) or the child's stored result (then_skip=false).
 
     BT.CPP `RunOnce` (run_once_node.h). The "already run" flag lasts the node's lifetime: it
-    is not cleared by finishing or by a halt.
-
-    SKIPPED mapping: py_trees has no SKIPPED status. BT.CPP's SKIPPED is neutral: a Sequence
-    moves on past it as if it had succeeded, a Fallback moves on past it as if it had failed.
-    This node returns SUCCESS (`RUN_ONCE_SKIPPED`) and sets `self.skipped = True` and the
-    feedback message "skipped", which is exact under a Sequence / ReactiveSequence /
-    SequenceWithMemory (the usual "initialise once" use) and under ForceSuccess. Under a
-    Fallback / ReactiveFallback it differs: BT.CPP would go on to the next child, this ends
-    the fallback with SUCCESS; under an Inverter BT.CPP stays SKIPPED, this becomes FAILURE;
-    under a Parallel it counts as a success (BT.CPP counts a skipped child as a success only
-    for a negative success_count). Use then_skip=false where the stored result is wanted.
+    is not cleared by finishing or by a halt. SKIPPED is py_trees' SUCCESS with
+    `bt_skipped` (`bt_probe.bt.builtins.skipping`): our Sequences and Fallbacks move on past
+    it as BT.CPP's do; a parent that does not know the convention sees a success.
     `then_skip` given as `{key}` is read on every tick after the first run.
     """
 
@@ -357,7 +375,7 @@ class RunOnce(PortReader, py_trees.decorators.Decorator):
             "then_skip",
             type=bool,
             default=True,
-            description="after the first run: true = skip (SUCCESS here), "
+            description="after the first run: true = return SKIPPED, "
             "false = return the child's result again",
         ),
     )
@@ -367,18 +385,21 @@ class RunOnce(PortReader, py_trees.decorators.Decorator):
         self.bind(ports)
         self.already_ticked = False
         self.returned_status: Status = Status.INVALID
-        self.skipped = False
 
     def update(self) -> Status:  # unused: tick() is overridden
         return self.status
 
+    @property
+    def skipped(self) -> bool:
+        """Whether the last tick was skipped."""
+        return was_skipped(self)
+
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.already_ticked:
-            skip = bool(self.read_port("then_skip"))
-            self.skipped = skip
-            if skip:
-                self.feedback_message = "skipped (ran once already; BT.CPP SKIPPED)"
-                self.stop(RUN_ONCE_SKIPPED)
+            if self.read_port("then_skip"):
+                self.feedback_message = "skipped (ran once already)"
+                self.stop(mark_skipped(self))
             else:
                 self.feedback_message = f"ran once already: {self.returned_status.value}"
                 self.stop(self.returned_status)

@@ -1,6 +1,6 @@
-<!-- expect line 4 "_skipIf is not supported": a pre-condition script -->
+<!-- expect line 4 "_skipIf: column 5: unknown operator": a pre-condition script that does not parse -->
 <root BTCPP_format="4">
   <BehaviorTree ID="T">
-    <NonProbeStep leg="{leg}" _skipIf="leg == 'FR'"/>
+    <NonProbeStep leg="{leg}" _skipIf="leg === 'FR'"/>
   </BehaviorTree>
 </root>
