@@ -12,6 +12,8 @@ from pathlib import Path
 
 import py_trees
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from py_trees.common import Status
 
 from bt_probe.bt.builtins.skipping import was_skipped
@@ -248,3 +250,34 @@ def test_the_worked_example_counts_the_probing_steps_and_walks_as_probe_walk(
     assert (a.outcome, a.steps, a.probes, a.sim_time_s) == (
         b.outcome, b.steps, b.probes, b.sim_time_s
     )  # fmt: skip
+
+
+_SCRIPT_ALPHABET = "abxy@_019.'\" ;:=+-*/<>!&|^~?()e"
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(text=st.text(alphabet=_SCRIPT_ALPHABET, max_size=120))
+def test_any_condition_script_is_loaded_or_refused_with_a_tree_error(text: str) -> None:
+    """Random and hostile text in a pre-condition: the loader refuses it with its own error
+    (file:line: _skipIf: column N: ...) or loads it, and a loaded one ticks or stops the
+    tree with a one-line RunError; nothing else escapes."""
+    import tempfile
+    from xml.sax.saxutils import quoteattr
+
+    BB.storage.clear()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "f.xml"
+        path.write_text(
+            '<root BTCPP_format="4"><BehaviorTree ID="M">'
+            f"<AlwaysSuccess _skipIf={quoteattr(text)}/></BehaviorTree></root>"
+        )
+        try:
+            root = load_tree(path).root
+        except TreeError as e:
+            assert str(e).startswith(f"{path}:1: _skipIf: column ") and "\n" not in str(e)
+            return
+    tree = py_trees.trees.BehaviourTree(root)
+    try:
+        tree.tick()
+    except RunError as e:
+        assert "\n" not in str(e)
