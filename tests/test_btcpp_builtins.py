@@ -27,7 +27,7 @@ from bt_probe.bt.builtins import builtin_types, validate_children, write_stamps
 from bt_probe.bt.builtins.skipping import was_skipped
 from bt_probe.bt.builtins.switch import strings_match
 from bt_probe.bt.loader import TreeError, load_tree, type_aliases, type_name
-from bt_probe.bt.ports import Port, PortedBehaviour, PortError
+from bt_probe.bt.ports import AnyTypeAllowed, Port, PortedBehaviour, PortError
 from bt_probe.bt.registry import Registry, from_behaviour_class
 
 S, F, R, INVALID = Status.SUCCESS, Status.FAILURE, Status.RUNNING, Status.INVALID
@@ -65,7 +65,7 @@ class Scripted(PortedBehaviour):
 class Record(PortedBehaviour):
     """Test leaf: appends the blackboard value of its `value` port to RECORDED; SUCCESS."""
 
-    PORTS = (Port("value"),)
+    PORTS = (Port("value", type=AnyTypeAllowed),)  # BT.CPP's InputPort<>(): any entry type
 
     def update(self) -> Status:
         key = self.ports.bindings["value"].key

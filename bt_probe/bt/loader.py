@@ -3,7 +3,15 @@
 What a file may hold:
 
 - `<root BTCPP_format="4" [main_tree_to_execute="ID"]>`; any other (or no) format is an error.
-- Several `<BehaviorTree ID>`, each with exactly one root node.
+- Several `<BehaviorTree ID>`, each with exactly one root node. A `<BehaviorTree>` that is
+  the only element of its `<root>` may leave out its ID: it is `BehaviorTree_<n>` (n counting
+  such trees from 0), as in BT.CPP.
+- Names as BT.CPP 4.10 checks them (xml_parsing.cpp `validateModelName`, basic_types.cpp
+  `findForbiddenChar`): a BehaviorTree or SubTree ID is not `Root`/`root`, holds no space,
+  control character or any of `< > & " ' / \\ : * ? | .`, and is not a registered node type's
+  name; a TreeNodesModel SubTree port name (`validatePortName`) is not reserved, does not start
+  with a digit and holds none of those characters; two SubTrees in one tree may not have the
+  same `name` (BT.CPP: "Duplicate SubTree path").
 - `<include path="..."/>`, relative to the including file (missing files and include cycles
   are errors at the include's line; a file reached twice by different routes is read once).
 - At most one `<TreeNodesModel>` per file. Its entries are checked against the registry: an
@@ -22,6 +30,15 @@ the pre/post-condition attributes (`_skipIf`, `_successIf`, `_failureIf`, `_whil
 are parsed here (`bt_probe.bt.script`; an error is `file:line: attribute: column N: ...`), and
 their variables are scoped like `{key}` ports (`@key`: the main tree's). Conditions are
 installed by `bt_probe.bt.conditions`.
+
+Ports and types (xml_parsing.cpp `createNodeFromXML`): `port="{=}"` is the entry named like
+the port; a registry default written `{key}` or `{=}` is a blackboard reference, scoped like
+a written one. Each `{key}` a port names declares that entry; the first port on an entry
+gives it its type (none for an untyped port: `AnyTypeAllowed`, `AnyValue`, or one of
+`UNTYPED_PORTS`). A later typed port of another type is a load error naming both nodes and
+lines, unless the entry is a std::string (a string converts to any type when read). At run
+time `PortedBehaviour.set_port` keeps the entry's type (`bt_probe.bt.ports.check_entry_write`,
+BT.CPP's `Blackboard::set`). A `<SubTree>` may remap a key nothing inside uses.
 
 Refused with a "not supported" error, never ignored: v3's `__shared_blackboard` and
 `<SubTreePlus>`, `ros_pkg` includes, and any other attribute starting with `_`.
@@ -62,7 +79,20 @@ from py_trees.common import Status
 
 from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
 from bt_probe.bt.conditions import BoundScript, install_conditions
-from bt_probe.bt.ports import REQUIRED, Port, PortError, blackboard_reference
+from bt_probe.bt.ports import (
+    ALLOWED_PORT_NAMES,
+    REQUIRED,
+    RESERVED_ATTRIBUTES,
+    SAME_NAME,
+    TYPE_NAMES,
+    AnyTypeAllowed,
+    AnyValue,
+    Port,
+    PortError,
+    blackboard_reference,
+    name_problem,
+    type_name,
+)
 from bt_probe.bt.registry import NodeMeta, NodeType, Registry
 from bt_probe.bt.script import Script, ScriptError, parse_script
 from bt_probe.bt.script_env import BlackboardEnvironment, KeyResolver, Literal
@@ -171,40 +201,33 @@ _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ROOT_ATTRS = ("BTCPP_format", "main_tree_to_execute")
 _BOOL_TEXT = {"true": True, "1": True, "false": False, "0": False}
 
-#: How BT.CPP / Groot2 name the port types bt_probe uses, and what else means the same type.
-_TYPE_NAMES: dict[type, tuple[str, ...]] = {
-    str: (
-        "std::string",
-        "string",
-        "str",
-        "std::basic_string<char>",
-        "std::__cxx11::basic_string<char, std::char_traits<char>, std::allocator<char> >",
-    ),
-    int: (
-        "int",
-        "int32_t",
-        "int64_t",
-        "std::int32_t",
-        "std::int64_t",
-        "long",
-        "long long",
-        "unsigned",
-        "unsigned int",
-        "unsigned long",
-        "uint32_t",
-        "uint64_t",
-        "size_t",
-        "short",
-    ),
-    float: ("double", "float"),
-    bool: ("bool",),
-}
-
-
-def type_name(kind: type) -> str:
-    """The BT.CPP name of a port type (`std::string`, `int`, `double`, `bool`, or the class's)."""
-    names = _TYPE_NAMES.get(kind)
-    return names[0] if names else kind.__name__
+#: Ports BT.CPP declares untyped (`InputPort<>()`, `BT::Any`) that bt_probe declares with a
+#: Python type: they meet an entry of any type, as in BT.CPP.
+UNTYPED_PORTS = frozenset(
+    {
+        ("SetBlackboard", "value"),
+        ("SetBlackboard", "output_key"),
+        ("ScriptCondition", "code"),
+        ("LoopInt", "queue"),
+        ("LoopBool", "queue"),
+        ("LoopDouble", "queue"),
+        ("LoopString", "queue"),
+        ("WasEntryUpdated", "entry"),
+        ("SkipUnlessUpdated", "entry"),
+        ("WaitValueUpdate", "entry"),
+        ("EntryUpdatedAction", "entry"),
+        ("EntryUpdatedDecorator", "entry"),
+    }
+)
+#: BehaviorTree / SubTree IDs BT.CPP reserves (`validateModelName`).
+RESERVED_IDS = ("Root", "root")
+_ALLOWED_IDS = (
+    "an ID is not Root or root and holds no space, control character or any of "
+    "< > & \" ' / \\ : * ? | ."
+)
+_TYPE_NAMES = TYPE_NAMES
+#: Entry types any port may meet: untyped (None) and BT::Any.
+_OPEN = (None, AnyValue)
 
 
 def type_aliases(kind: type) -> tuple[str, ...]:
@@ -264,6 +287,9 @@ class LoadedTree:
     main_id: str
     files: list[Path]
     trees: dict[str, Element]
+    #: The blackboard entries the main tree's ports declare (keys after SubTree renaming), with
+    #: the type each was declared with (None: untyped), as BT.CPP creates them at load time.
+    entries: dict[str, type | None] = field(default_factory=dict)
 
 
 # -- internal structures ------------------------------------------------------------------
@@ -296,6 +322,23 @@ class _Model:
     id: str
     element: Element
     ports: dict[str, _ModelPort] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """A blackboard entry of the tree being expanded: the first port declared on it."""
+
+    type: type | None  # None: untyped (its first write at run time gives it its type)
+    node: str
+    port: str
+    file: str
+    line: int
+    shown: str  # the key as that port's element wrote it
+
+
+def _shown_key(el: Element, port: str) -> str:
+    text = el.attrs.get(port)
+    return text.strip() if text is not None else f"(the default of '{port}')"
 
 
 @dataclass(frozen=True)
@@ -353,6 +396,16 @@ def _a(word: str) -> str:
     return ("an " if word[:1].lower() in "aeiou" else "a ") + word
 
 
+def _model_port_name_problem(name: str) -> str | None:
+    """Why BT.CPP's validatePortName refuses a TreeNodesModel port name, or None (it allows a
+    leading underscore, which IsAllowedPortName does not)."""
+    if name in RESERVED_ATTRIBUTES:
+        return "is a reserved attribute name"
+    if name[:1].isdigit():
+        return "must not start with a digit"
+    return name_problem(name)
+
+
 def _bool_attr(text: str) -> bool | None:
     return _BOOL_TEXT.get(text.strip().lower())
 
@@ -382,10 +435,13 @@ class _Loader:
         self.subtree_models: dict[str, _Model] = {}  # SubTree ID -> its (first) model
         self.used_as_subtree: set[str] = set()
         self.instances = 0
+        self.anonymous = 0  # ID-less trees named so far (BehaviorTree_<n>)
+        #: Blackboard entries of the tree being expanded: key -> the first port declared on it.
+        self.entries: dict[str, _Entry] = {}
+        self.main_entries: dict[str, type | None] = {}
         self.visited = 0
         self.reached: set[str] = set()
         self.tree_files: set[str] = set()  # files holding a <BehaviorTree>, even a broken one
-        self._keys_memo: dict[str, set[str]] = {}
         self._size_memo: dict[str, int] = {}
         self.validate_children = _validate_children_hook()
 
@@ -427,7 +483,7 @@ class _Loader:
             if child.tag == "include":
                 self._include(child, stack)
             elif child.tag == "BehaviorTree":
-                self._tree(child)
+                self._tree(child, alone=len(root.children) == 1)
             elif child.tag == "TreeNodesModel":
                 n_models += 1
                 if n_models > 1:
@@ -486,14 +542,33 @@ class _Loader:
             return
         self.read(target, shown, stack)
 
-    def _tree(self, el: Element) -> None:
+    def _tree(self, el: Element, alone: bool = False) -> None:
         self.tree_files.add(el.file)
         tid = el.get("ID")
         for name in el.attrs:
             if name != "ID" and name not in METADATA_ATTRS:
                 self.at(el, f"unknown attribute '{name}' on <BehaviorTree>")
-        if tid is None or not tid.strip():
-            self.at(el, '<BehaviorTree> needs an ID="..." attribute')
+        if tid is None and alone:
+            # BT.CPP (xml_parsing.cpp, loadDocImpl) names an ID-less tree BehaviorTree_<n>,
+            # counting such trees from 0 across the files read; it allows one only when it is
+            # the only element in its <root> (VerifyXML).
+            tid = f"BehaviorTree_{self.anonymous}"
+            self.anonymous += 1
+        elif tid is None:
+            self.at(
+                el,
+                '<BehaviorTree> needs an ID="..." attribute: only a <BehaviorTree> that is the '
+                "only element in <root> may leave it out",
+            )
+            return
+        elif not self._check_id(el, "BehaviorTree", tid):
+            return
+        if self.registry.get(tid) is not None:
+            self.at(
+                el,
+                f"BehaviorTree ID '{tid}' is the name of a registered node type; "
+                "a tree ID must differ from every node type's name",
+            )
             return
         if tid in self.trees:
             old = self.trees[tid].element
@@ -506,9 +581,41 @@ class _Loader:
             )
             tdef.ok = False
         self.trees[tid] = tdef
+        named: dict[str, Element] = {}
         for node in el.iter():
-            if node.tag == "SubTree" and node.get("ID"):
+            if node.tag != "SubTree":
+                continue
+            if node.get("ID"):
                 self.used_as_subtree.add(node.attrs["ID"])
+            # BT.CPP (recursivelyCreateSubtree) refuses two SubTree instances with the same
+            # path: the same name attribute in one tree.
+            sub_name = node.get("name")
+            if sub_name is None:
+                continue
+            if sub_name in named:
+                self.at(
+                    node,
+                    f"Duplicate SubTree path '{sub_name}': another SubTree in BehaviorTree "
+                    f"'{tid}' has this name (line {named[sub_name].line}); give each SubTree a "
+                    "unique name, "
+                    "or leave name out",
+                )
+            else:
+                named[sub_name] = node
+
+    def _check_id(self, el: Element, what: str, tid: str) -> bool:
+        """Report (and return False) an ID BT.CPP's validateModelName refuses."""
+        if not tid.strip():
+            self.at(el, f"{what} ID is empty ({_ALLOWED_IDS})")
+            return False
+        if tid in RESERVED_IDS:
+            self.at(el, f"{what} ID '{tid}' is reserved ({_ALLOWED_IDS})")
+            return False
+        problem = name_problem(tid)
+        if problem:
+            self.at(el, f"{what} ID {tid!r} {problem} ({_ALLOWED_IDS})")
+            return False
+        return True
 
     def _model(self, el: Element) -> None:
         ids: dict[str, Element] = {}
@@ -545,6 +652,13 @@ class _Loader:
                 pname = port_el.get("name")
                 if not pname:
                     self.at(port_el, f"<{port_el.tag}> of '{mid}' needs a name attribute")
+                    continue
+                problem = _model_port_name_problem(pname) if entry.tag == "SubTree" else None
+                if problem:
+                    self.at(
+                        port_el,
+                        f"SubTree '{mid}' port name {pname!r} {problem} ({ALLOWED_PORT_NAMES})",
+                    )
                     continue
                 for name in port_el.attrs:
                     if name not in ("name", "type", "default") and name not in METADATA_ATTRS:
@@ -632,7 +746,7 @@ class _Loader:
             )
         if mp.type:
             mt = _model_type(mp.type)
-            if mt is not None and port.type in _TYPE_NAMES and mt is not port.type:
+            if mt is not None and port.typed and port.type in _TYPE_NAMES and mt is not port.type:
                 self.error(
                     file,
                     mp.line,
@@ -700,7 +814,7 @@ class _Loader:
         )
         return None
 
-    # -- phase 4: sizes and SubTree key use ---------------------------------------------------
+    # -- phase 4: sizes ---------------------------------------------------
 
     def size(self, tid: str, stack: tuple[str, ...] = ()) -> int:
         if tid in self._size_memo:
@@ -732,54 +846,6 @@ class _Loader:
                 )
         return big
 
-    def keys_used(self, tid: str, stack: tuple[str, ...] = ()) -> set[str]:
-        """Blackboard keys a tree reads or writes in its own scope (its SubTree ports)."""
-        if tid in self._keys_memo:
-            return self._keys_memo[tid]
-        tdef = self.trees.get(tid)
-        if tdef is None or tdef.body is None or tid in stack:
-            return set()
-        keys: set[str] = set()
-        for el in tdef.body.iter():
-            subtree = el.tag == "SubTree"
-            keys |= self._script_keys_used(el)
-            for name, value in el.attrs.items():
-                if name in ("ID", "name") or name.startswith("_") or name in METADATA_ATTRS:
-                    continue
-                text = "{" + name + "}" if subtree and value.strip() == "{=}" else value
-                if (el.tag, name) in KEY_NAME_PORTS and _IDENT.match(value.strip()):
-                    keys.add(value.strip())
-                    continue
-                try:
-                    key = blackboard_reference(text)
-                except PortError:
-                    continue
-                if key is not None:
-                    keys.add(key)
-            if subtree and _bool_attr(el.get("_autoremap", "false") or "false"):
-                sid = el.get("ID") or ""
-                keys |= {k for k in self.keys_used(sid, (*stack, tid)) if not k.startswith("_")}
-        model = self.subtree_models.get(tid)
-        if model is not None and model.tag == "SubTree":
-            keys |= set(model.ports)
-        self._keys_memo[tid] = keys
-        return keys
-
-    def _script_keys_used(self, el: Element) -> set[str]:
-        """The (non-root) variables the element's scripts read or write; a script that does
-        not parse has none here (its error is reported where the node is built)."""
-        node_type = el.get("ID") if el.tag in EXPLICIT_TAGS else el.tag
-        texts = [v for n, v in el.attrs.items() if n in SCRIPT_ATTRS]
-        texts += [el.attrs[p] for p in SCRIPT_PORTS.get(node_type or "", ()) if p in el.attrs]
-        keys: set[str] = set()
-        for text in texts:
-            try:
-                script = parse_script(text, self.registry.enums)
-            except ScriptError:
-                continue
-            keys |= {name for name, root in script.variables() if not root}
-        return keys
-
     # -- phase 5: expand and build ------------------------------------------------------------
 
     def expand_root(self, tid: str) -> py_trees.behaviour.Behaviour | None:
@@ -787,6 +853,7 @@ class _Loader:
         if body is None:
             return None
         scope = _Scope(None, {}, False, "", (tid,))
+        self.entries = {}  # each tree checked has its own blackboard, as a BT.CPP tree has
         return self.node(body, scope)
 
     def node(self, el: Element, scope: _Scope) -> py_trees.behaviour.Behaviour | None:
@@ -837,12 +904,21 @@ class _Loader:
 
         resolved: dict[str, str] = {}
         parsed: dict[str, Any] = {}
-        for name, value in written.items():
+        # What each port is given: as written, else a default BT.CPP reads as a blackboard
+        # reference (`{key}`, or `{=}`: the port's own name), scoped like a written `{key}`.
+        given = dict(written)
+        for declared in nt.ports:
+            ref = declared.default_reference() if declared.name not in given else None
+            if ref is not None:
+                given[declared.name] = "{" + ref + "}"
+        for name, value in given.items():
             port = nt.port(name)
             assert port is not None
             if (nt.name, name) in KEY_NAME_PORTS:
                 value_r = self._resolve_key_name(el, scope, type_name_, name, value)
             else:
+                if value.strip() == SAME_NAME:  # BT.CPP getRemappedKey: the port's own name
+                    value = "{" + name + "}"
                 value_r = self._resolve(el, scope, value, f"{type_name_}: ")
             if value_r is None:
                 failed = True
@@ -851,6 +927,7 @@ class _Loader:
             ok, parsed_value = self._check_value(el, nt, port, value_r)
             if ok:
                 parsed[name] = parsed_value
+                failed |= not self._declare_entry(el, nt, port, value_r.text)
             else:
                 failed = True
         for port in nt.ports:
@@ -896,15 +973,59 @@ class _Loader:
             line=el.line,
         )
         behaviour.bt_local_ports = dict(written)  # type: ignore[attr-defined]
+        self._lock_entries(behaviour)
         bind_scripts = getattr(behaviour, "bind_scripts", None)
         if callable(bind_scripts):  # Script, ScriptCondition, Precondition
-            bind_scripts(BlackboardEnvironment(_script_keys(scope)), self.registry.enums)
+            env = BlackboardEnvironment(_script_keys(scope), declared=self.entries)
+            bind_scripts(env, self.registry.enums)
         bind_enums = getattr(behaviour, "bind_enums", None)
         if callable(bind_enums):  # SwitchN: cases may name enums
             bind_enums(self.registry.enums)
         assert bound is not None
         install_conditions(behaviour, bound)
         return behaviour
+
+    def _declare_entry(self, el: Element, nt: NodeType, port: Port, text: str) -> bool:
+        """Declare the entry a `{key}` port value names, as BT.CPP's createNodeFromXML does;
+        report (and return False) a typed port on an entry another typed port declared with
+        an incompatible type.
+
+        BT.CPP's rule: the first port on an entry gives it its type (none for an untyped port);
+        a later port conflicts when both are typed, the types differ, and the entry's type is
+        not std::string (a string entry converts to any type when read).
+        """
+        key = blackboard_reference(text)
+        if key is None:
+            return True
+        kind: type | None = port.type
+        if (nt.name, port.name) in UNTYPED_PORTS or port.type is AnyTypeAllowed:
+            kind = None
+        here = _Entry(kind, nt.name, port.name, el.file, el.line, _shown_key(el, port.name))
+        first = self.entries.setdefault(key, here)
+        if first is here or first.type is kind or kind in _OPEN or first.type in _OPEN:
+            return True
+        if first.type is str:
+            return True
+        self.at(
+            el,
+            f"{nt.name} port '{port.name}' ({type_name(kind)}) uses entry {here.shown}, which "
+            f"{first.node} port '{first.port}' at {first.file}:{first.line} declared "
+            f"{type_name(first.type)}: ports on one entry must have the same type (or be "
+            "untyped, or the entry a std::string)",
+        )
+        return False
+
+    def _lock_entries(self, behaviour: py_trees.behaviour.Behaviour) -> None:
+        """Give each `{key}` binding of a ported behaviour its entry's declared type, which
+        `PortedBehaviour.set_port` keeps at run time."""
+        bindings = getattr(getattr(behaviour, "ports", None), "bindings", None)
+        if not isinstance(bindings, dict):
+            return
+        for binding in bindings.values():
+            key = getattr(binding, "key", None)
+            entry = self.entries.get(key) if isinstance(key, str) else None
+            if entry is not None and hasattr(binding, "entry_type"):
+                binding.entry_type = entry.type
 
     def _parse_script(self, el: Element, what: str, text: str) -> Script | None:
         """`text` parsed, or None with the error reported as file:line: what: column N: ..."""
@@ -921,7 +1042,12 @@ class _Loader:
         when one does not parse (each error reported)."""
         bound: dict[str, BoundScript] = {}
         ok = True
-        env = BlackboardEnvironment(_script_keys(scope)) if conditions else None
+        # `declared` is the tree's live entry table: complete once the tree is built
+        env = (
+            BlackboardEnvironment(_script_keys(scope), declared=self.entries)
+            if conditions
+            else None
+        )
         for name, text in conditions.items():
             script = self._parse_script(el, name, text)
             if script is None:
@@ -1075,8 +1201,16 @@ class _Loader:
                 failed = True
             else:
                 local[name] = value
+        if self.registry.get(sid) is not None and sid not in self.trees:
+            self.at(
+                el,
+                f"SubTree ID '{sid}' is the name of a registered node type: "
+                f"write <{sid}/> for the node, or give the tree another ID",
+            )
+            return None
         if sid not in self.trees:
-            self.at(el, f"unknown SubTree ID '{sid}'" + _suggest(sid, self.trees))
+            if self._check_id(el, "SubTree", sid):
+                self.at(el, f"unknown SubTree ID '{sid}'" + _suggest(sid, self.trees))
             return None
         if sid in scope.path:
             cycle = " -> ".join([*scope.path[scope.path.index(sid) :], sid])
@@ -1097,17 +1231,7 @@ class _Loader:
                     failed = True
                 else:
                     local[mp.name] = mp.default
-        used = self.keys_used(sid)
-        for name in local:
-            if name not in used:
-                known = ", ".join(sorted(used)) or "none"
-                self.at(
-                    el,
-                    f"SubTree '{sid}' has no port '{name}' (its keys: {known})"
-                    + _suggest(name, used),
-                )
-                failed = True
-
+        # A remapped port that nothing inside uses is allowed, as in BT.CPP.
         remap: dict[str, _Value] = {}
         for name, value in local.items():
             text = "{" + name + "}" if value.strip() == "{=}" else value
@@ -1185,6 +1309,7 @@ def _load(
     try:
         if main_id is not None and main_id not in big:
             root = loader.expand_root(main_id)
+            loader.main_entries = {k: e.type for k, e in loader.entries.items()}
         # Check (and discard) the trees the main tree does not use: first those no SubTree
         # uses (their expansion covers the trees they use), then any left (cycles).
         for pass_ in (0, 1):
@@ -1226,6 +1351,7 @@ def load_tree(
         main_id=main_id,
         files=list(loader.files),
         trees={tid: t.element for tid, t in loader.trees.items()},
+        entries=dict(loader.main_entries),
     )
 
 

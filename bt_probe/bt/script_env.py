@@ -8,21 +8,46 @@ A `KeyResolver` maps a script variable (name, root) to that key, or to the liter
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Container
 from dataclasses import dataclass
 
 import py_trees
 
 from bt_probe.bt.script import ScriptError, Value
 
-__all__ = ["BlackboardEnvironment", "KeyResolver", "Literal", "identity_keys"]
+__all__ = ["BlackboardEnvironment", "KeyResolver", "Literal", "identity_keys", "literal_value"]
 
 
 @dataclass(frozen=True)
 class Literal:
-    """A variable the enclosing `<SubTree>` set to literal text: it reads as that text."""
+    """A variable the enclosing `<SubTree>` set to literal text: it reads as BT.CPP stores
+    such a text in the SubTree's blackboard (`value`): an integer if it is one, else a number
+    if it is one, else the text."""
 
     text: str
+
+    @property
+    def value(self) -> Value:
+        return literal_value(self.text)
+
+
+_INT = re.compile(r"-?[0-9]+")
+# What std::from_chars(double) takes in full: no '+', no spaces, no hex; inf and nan too.
+_REAL = re.compile(r"-?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|-?(?i:inf(?:inity)?|nan)")
+
+
+def literal_value(text: str) -> Value:
+    """A `<SubTree>` literal as BT.CPP 4.10's XML parser stores it in the SubTree's
+    blackboard (xml_parsing.cpp): an integer when the whole text is one (no '.', 'e' or 'E')
+    and fits 64 bits, else a double when the whole text is one, else the text itself."""
+    if not any(c in text for c in ".eE") and _INT.fullmatch(text):
+        number = int(text)
+        if -(2**63) <= number < 2**63:
+            return number
+    if _REAL.fullmatch(text):
+        return float(text)
+    return text
 
 
 #: (name, root) -> the blackboard key it is, or the Literal it was given.
@@ -35,15 +60,24 @@ def identity_keys(name: str, root: bool) -> str | Literal:
 
 
 class BlackboardEnvironment:
-    """A script `Environment` over py_trees' blackboard, with the node's key scoping."""
+    """A script `Environment` over py_trees' blackboard, with the node's key scoping.
 
-    def __init__(self, resolve: KeyResolver = identity_keys) -> None:
+    `declared` holds the blackboard keys the tree's ports declare: BT.CPP creates those
+    entries (empty) when it builds the tree, so a script may assign one with `=` before
+    anything has written it. It is only looked into, when a script asks whether an entry
+    exists, so it may be filled after the environment is made.
+    """
+
+    def __init__(
+        self, resolve: KeyResolver = identity_keys, declared: Container[str] = frozenset()
+    ) -> None:
         self.resolve = resolve
+        self.declared = declared
 
     def get(self, name: str, root: bool) -> Value:
         target = self.resolve(name, root)
         if isinstance(target, Literal):
-            return target.text
+            return target.value
         storage = py_trees.blackboard.Blackboard.storage
         value = storage["/" + target]  # KeyError when absent, as Environment says
         if isinstance(value, bool | int | float | str):
@@ -64,4 +98,4 @@ class BlackboardEnvironment:
         target = self.resolve(name, root)
         if isinstance(target, Literal):
             return True
-        return ("/" + target) in py_trees.blackboard.Blackboard.storage
+        return ("/" + target) in py_trees.blackboard.Blackboard.storage or target in self.declared

@@ -26,6 +26,7 @@ from py_trees.common import Access, Status
 
 from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
 from bt_probe.bt.ports import Port, PortBindings, PortError, bind_ports
+from bt_probe.errors import RunError
 
 __all__ = [
     "Fallback",
@@ -143,14 +144,29 @@ class ReactiveSequence(_SkippedWhenAllAre, py_trees.composites.Sequence):
 
     BT.CPP `ReactiveSequence` is py_trees' `Sequence(memory=False)`: every tick starts at the
     first child (conditions are re-checked); when a child returns RUNNING or FAILURE the
-    children after it are halted (a later child that was RUNNING gets `stop(INVALID)`), which
-    is what BT.CPP's "halt every other child" amounts to (the earlier ones have finished).
+    children after it are halted (a later child that was RUNNING gets `stop(INVALID)`); when
+    one runs, the earlier ones (which have finished) are reset to INVALID, as BT.CPP's "halt
+    every other child" makes them IDLE.
     BT.CPP can optionally throw when two different children return RUNNING; this does not.
     Skipped children count as done; all of them skipped makes the node skipped.
     """
 
     def __init__(self, name: str = "ReactiveSequence", children: Children = None):
+        # BT.CPP's XML parser refuses two AsyncSequence children (xml_parsing.cpp): each
+        # yields between its children, and a reactive parent would halt one for the other
+        if sum(type(c).__name__ == "AsyncSequence" for c in children or ()) > 1:
+            raise ValueError("A ReactiveSequence cannot have more than one async child")
         super().__init__(name=name, memory=False, children=children)
+
+    def tick(self) -> Iterator[Behaviour]:
+        for node in super().tick():
+            if node is self and self.status == Status.RUNNING:
+                # BT.CPP halts every other child when one runs: the earlier ones, which
+                # succeeded or were skipped, are reset to IDLE too
+                for child in self.children:
+                    if child is not self.current_child:
+                        _reset(child)
+            yield node
 
 
 class SequenceWithMemory(py_trees.composites.Composite):
@@ -249,6 +265,9 @@ class _Fallback(py_trees.composites.Selector):
                 if child.status == Status.SUCCESS:
                     self.stop(Status.SUCCESS)
                 else:
+                    if not self.memory:  # BT.CPP: the earlier (failed) children are reset
+                        for earlier in self.children[:index]:
+                            _reset(earlier)
                     self.status = Status.RUNNING
                 yield self
                 return
@@ -280,7 +299,8 @@ class ReactiveFallback(_Fallback):
 
     BT.CPP `ReactiveFallback` (reactive_fallback.cpp) is py_trees' `Selector(memory=False)`
     (priority interrupts): when a higher-priority child returns RUNNING or SUCCESS, the
-    lower-priority child that was running is halted (`stop(INVALID)`). BT.CPP can optionally
+    lower-priority child that was running is halted (`stop(INVALID)`), and when one runs the
+    earlier (failed) ones are reset to INVALID, as BT.CPP makes them IDLE. BT.CPP can optionally
     throw when two different children return RUNNING; this does not. Skipped children are
     passed over; all of them skipped in one tick makes the node skipped.
     """
@@ -439,8 +459,9 @@ class IfThenElse(py_trees.composites.Composite):
 
     BT.CPP `IfThenElse` (if_then_else_node.cpp): the condition (first child) is ticked until
     it finishes; once a branch is chosen, the condition is not re-ticked while that branch is
-    RUNNING. The branch's result is the node's result. With 2 children a failed condition
-    returns FAILURE. Halting resets it to the condition.
+    RUNNING. The branch's result is the node's result, SKIPPED included. With 2 children a
+    failed condition returns FAILURE. Halting resets it to the condition. A skipped condition
+    is an error, as in BT.CPP ("Something unexpected happened in IfThenElseNode").
     """
 
     def __init__(self, name: str = "IfThenElse", children: Children = None):
@@ -451,6 +472,7 @@ class IfThenElse(py_trees.composites.Composite):
         self.branch = 0
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
             for child in self.children:
                 _reset(child)
@@ -463,6 +485,11 @@ class IfThenElse(py_trees.composites.Composite):
                 self.status = Status.RUNNING
                 yield self
                 return
+            if was_skipped(condition):
+                raise RunError(
+                    f"IfThenElse '{self.name}': its condition (first child) was skipped "
+                    "(BT.CPP: Something unexpected happened in IfThenElseNode)"
+                )
             if condition.status == Status.SUCCESS:
                 self.branch = 1
             elif len(self.children) == 3:
@@ -474,11 +501,18 @@ class IfThenElse(py_trees.composites.Composite):
         branch = self.children[self.branch]
         self.current_child = branch
         yield from branch.tick()
-        if branch.status == Status.RUNNING:
-            self.status = Status.RUNNING
-        else:
-            self.stop(Status.SUCCESS if branch.status == Status.SUCCESS else Status.FAILURE)
+        _finish_with(self, branch)
         yield self
+
+
+def _finish_with(node: Behaviour, branch: Behaviour) -> None:
+    """`node` takes the status of the `branch` it ticked: RUNNING, SKIPPED or its result."""
+    if branch.status == Status.RUNNING:
+        node.status = Status.RUNNING
+    elif was_skipped(branch):
+        node.stop(mark_skipped(node))
+    else:
+        node.stop(Status.SUCCESS if branch.status == Status.SUCCESS else Status.FAILURE)
 
 
 class WhileDoElse(py_trees.composites.Composite):
@@ -488,13 +522,16 @@ class WhileDoElse(py_trees.composites.Composite):
     BT.CPP `WhileDoElse` (while_do_else_node.cpp): the condition is ticked on every tick (it is
     reactive, unlike IfThenElse); if the condition is RUNNING so is the node; switching branch
     halts the other branch if it was RUNNING. With 2 children a failed condition returns
-    FAILURE (and halts the "do" branch).
+    FAILURE (and halts the "do" branch). The branch's result is the node's, SKIPPED
+    included. A skipped condition is an error (BT.CPP returns IDLE then, which its parent
+    refuses).
     """
 
     def __init__(self, name: str = "WhileDoElse", children: Children = None):
         super().__init__(name=name, children=children)
 
     def tick(self) -> Iterator[Behaviour]:
+        clear_skipped(self)
         if self.status != Status.RUNNING:
             for child in self.children:
                 _reset(child)
@@ -506,6 +543,11 @@ class WhileDoElse(py_trees.composites.Composite):
             self.status = Status.RUNNING
             yield self
             return
+        if was_skipped(condition):
+            raise RunError(
+                f"WhileDoElse '{self.name}': its condition (first child) was skipped "
+                "(BT.CPP returns IDLE then, which no parent accepts)"
+            )
         branch: Behaviour | None
         if condition.status == Status.SUCCESS:
             branch, other = self.children[1], self.children[2:]
@@ -520,8 +562,5 @@ class WhileDoElse(py_trees.composites.Composite):
             return
         self.current_child = branch
         yield from branch.tick()
-        if branch.status == Status.RUNNING:
-            self.status = Status.RUNNING
-        else:
-            self.stop(Status.SUCCESS if branch.status == Status.SUCCESS else Status.FAILURE)
+        _finish_with(self, branch)
         yield self

@@ -364,7 +364,8 @@ class RunOnce(PortReader, py_trees.decorators.Decorator):
     SKIPPED (then_skip=true) or the child's stored result (then_skip=false).
 
     BT.CPP `RunOnce` (run_once_node.h). The "already run" flag lasts the node's lifetime: it
-    is not cleared by finishing or by a halt. SKIPPED is py_trees' SUCCESS with
+    is not cleared by finishing or by a halt; a skipped child has not run (the node is
+    skipped, and ticks the child again next time). SKIPPED is py_trees' SUCCESS with
     `bt_skipped` (`bt_probe.bt.builtins.skipping`): our Sequences and Fallbacks move on past
     it as BT.CPP's do; a parent that does not know the convention sees a success.
     `then_skip` given as `{key}` is read on every tick after the first run.
@@ -411,6 +412,8 @@ class RunOnce(PortReader, py_trees.decorators.Decorator):
         child_status = self.decorated.status
         if child_status == Status.RUNNING:
             self.status = Status.RUNNING
+        elif was_skipped(self.decorated):  # BT.CPP: not a run; SKIPPED, and it runs later
+            self.stop(mark_skipped(self))
         else:
             finished = Status.SUCCESS if child_status == Status.SUCCESS else Status.FAILURE
             self.already_ticked = True

@@ -14,7 +14,13 @@ from py_trees.common import Access, Status
 
 from bt_probe.bt.builtins.clock import Clock, clock_from_setup, require_clock
 from bt_probe.bt.builtins.controls import PortReader
-from bt_probe.bt.ports import Port, PortedBehaviour, PortError, blackboard_reference
+from bt_probe.bt.ports import (
+    Port,
+    PortedBehaviour,
+    PortError,
+    blackboard_reference,
+    check_entry_write,
+)
 
 __all__ = ["AlwaysFailure", "AlwaysSuccess", "SetBlackboard", "Sleep", "UnsetBlackboard"]
 
@@ -55,6 +61,9 @@ class SetBlackboard(PortedBehaviour):
       raises PortError.
     - `value="{src}"` copies src's value with its type; a missing src raises PortError
       (BT.CPP throws "Can't find the port referred by [value]").
+    - Either way the entry keeps the type it has (`bt_probe.bt.ports.check_entry_write`, as
+      BT.CPP's Blackboard::set): a value of another type that does not convert exactly
+      raises PortError.
     """
 
     PORTS = (
@@ -87,6 +96,10 @@ class SetBlackboard(PortedBehaviour):
         else:
             value = binding.literal
             value = self._as_existing_type(value)
+        try:  # BT.CPP's Blackboard::set: an entry keeps the type it has
+            value = check_entry_write(self.output_key, value)
+        except PortError as e:
+            raise PortError(f"SetBlackboard '{self.name}': {e}") from None
         self.blackboard.set(self.output_key, value, overwrite=True)
         self.feedback_message = f"{self.output_key} = {value!r}"
         return Status.SUCCESS

@@ -103,8 +103,8 @@ class Precondition(PortReader, py_trees.decorators.Decorator):
     running; otherwise returns `else` (default FAILURE).
 
     BT.CPP `Precondition` (script_precondition.h): once the condition has let the child run,
-    it is not checked again until the child finishes. As in BT.CPP, a halt does not forget
-    that the child was let run.
+    it is not checked again until the child finishes (SUCCESS or FAILURE: a skipped child has
+    not finished). As in BT.CPP, a halt does not forget that the child was let run.
     """
 
     PORTS = (
@@ -152,11 +152,10 @@ class Precondition(PortReader, py_trees.decorators.Decorator):
         child = self.decorated
         if child.status == Status.RUNNING:
             self.status = Status.RUNNING
+        elif was_skipped(child):  # BT.CPP: not finished, so the child is still let run
+            self.stop(mark_skipped(self))
         else:
             self.children_running = False
-            if was_skipped(child):
-                self.stop(mark_skipped(self))
-            else:
-                self.stop(Status.SUCCESS if child.status == Status.SUCCESS else Status.FAILURE)
-                child.stop(Status.INVALID)  # BT.CPP resets the finished child
+            self.stop(Status.SUCCESS if child.status == Status.SUCCESS else Status.FAILURE)
+            child.stop(Status.INVALID)  # BT.CPP resets the finished child
         yield self

@@ -103,6 +103,16 @@ class _Evaluation:
             raise ScriptError(error.message, name.column) from None
         return from_environment(raw, name.display, name.column)
 
+    def _empty(self, name: Name) -> bool:
+        """Whether the entry exists but holds no value yet."""
+        try:
+            self.env.get(name.name, name.root)
+        except KeyError:
+            return True
+        except ScriptError:
+            return False
+        return False
+
     def _exists(self, name: Name, column: int) -> bool:
         try:
             return self.env.exists(name.name, name.root)
@@ -233,6 +243,11 @@ class _Evaluation:
             raise ScriptError(f"{_missing(target)} (use := to create it)", column)
         value = self.value(expr.value)
         if op == ":=" and not self._exists(target, column):
+            self._write(target, value, column)
+            return value
+        if op in (":=", "=") and self._empty(target):
+            # an entry the tree declared (BT.CPP creates it, empty, when it builds the
+            # tree) takes its first value as a new one would
             self._write(target, value, column)
             return value
         current = self._read(target)

@@ -1,7 +1,8 @@
-<!-- expect line 4 "SubTree 'LegStep' has no port 'lge' (its keys: leg) (did you mean 'leg'?)": a misspelt SubTree port -->
+<!-- expect line 5 "Duplicate SubTree path 'step'": two SubTree instances with the same name in one tree (BT.CPP refuses duplicate SubTree paths) -->
 <root BTCPP_format="4" main_tree_to_execute="Main">
   <BehaviorTree ID="Main">
-    <SubTree ID="LegStep" lge="{swing_leg}"/>
+    <Sequence><SubTree ID="LegStep" name="step" leg="{swing_leg}"/>
+      <SubTree ID="LegStep" name="step" leg="{swing_leg}"/></Sequence>
   </BehaviorTree>
   <BehaviorTree ID="LegStep">
     <NonProbeStep leg="{leg}"/>

@@ -1,0 +1,218 @@
+"""The typed test nodes of BT.CPP's port, subtree and blackboard gtests, as bt_probe leaves.
+
+Named after their BT.CPP counterparts (tests/gtest_port_type_rules.cpp, gtest_ports.cpp,
+gtest_subtree.cpp, sample_nodes/dummy_nodes.h). A BT.CPP node that throws from tick() raises
+PortError here, so a case's `error` sees it; one that returns FAILURE when getInput fails
+returns FAILURE here too.
+
+The case files that use them say so in their `skip` ("needs tests/btcpp/port_nodes.py ...")
+until the harness registers `PORT_TEST_NODES`; tests/test_loader_rules.py runs those cases
+with them registered meanwhile.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from py_trees.common import Status
+
+from bt_probe.bt.ports import AnyTypeAllowed, AnyValue, Kind, Port, PortedBehaviour, PortError
+from bt_probe.bt.registry import NodeType, from_behaviour_class
+
+#: What `skip` says in a case that needs these nodes (the marker tests/test_loader_rules.py
+#: looks for).
+NEEDS = "needs tests/btcpp/port_nodes.py registered in the harness"
+
+
+class _Leaf(PortedBehaviour):
+    KIND: ClassVar[Kind] = "Action"
+    __test__ = False
+
+    def get(self, name: str) -> Any:
+        """BT.CPP's getInput: the value, or None when the entry is missing."""
+        try:
+            return self.port(name)
+        except (KeyError, PortError):
+            return None
+
+
+def _out(name: str, kind: type) -> Port:
+    return Port(name, "output", type=kind, default=None)
+
+
+class NodeWithIntPorts(_Leaf):
+    """output = input * 2 (FAILURE without input)."""
+
+    PORTS = (Port("input", type=int, default=None), _out("output", int))
+
+    def update(self) -> Status:
+        value = self.get("input")
+        if value is None:
+            return Status.FAILURE
+        self.set_port("output", value * 2)
+        return Status.SUCCESS
+
+
+class NodeWithStringPorts(_Leaf):
+    PORTS = (Port("input", default=None), _out("output", str))
+
+    def update(self) -> Status:
+        value = self.get("input")
+        if value is None:
+            return Status.FAILURE
+        self.set_port("output", value)
+        return Status.SUCCESS
+
+
+class NodeWithDoublePorts(_Leaf):
+    PORTS = (Port("input", type=float, default=None), _out("output", float))
+
+    def update(self) -> Status:
+        value = self.get("input")
+        if value is None:
+            return Status.FAILURE
+        self.set_port("output", value)
+        return Status.SUCCESS
+
+
+class NodeWithGenericPorts(_Leaf):
+    """InputPort<>() / OutputPort<>(): SUCCESS, writes nothing."""
+
+    PORTS = (Port("input", type=AnyTypeAllowed, default=None), _out("output", AnyTypeAllowed))
+
+    def update(self) -> Status:
+        return Status.SUCCESS
+
+
+class NodeWithAnyPorts(_Leaf):
+    """BT::Any ports: writes 42, "hello" and 3.14 to `output` in turn."""
+
+    PORTS = (Port("input", type=AnyValue, default=None), _out("output", AnyValue))
+
+    def update(self) -> Status:
+        for value in (42, "hello", 3.14):
+            self.set_port("output", value)
+        return Status.SUCCESS
+
+
+class NodeWithPorts(_Leaf):
+    """gtest_ports: SUCCESS if in_port_A (default 42) is 42 and in_port_B is 66."""
+
+    PORTS = (Port("in_port_A", type=int, default=42), Port("in_port_B", type=int))
+
+    def update(self) -> Status:
+        a, b = self.get("in_port_A"), self.get("in_port_B")
+        if a is None or b is None:
+            raise PortError(f"{self.name}: missing input")
+        return Status.SUCCESS if (a, b) == (42, 66) else Status.FAILURE
+
+
+class MyType:
+    """gtest_ports' MyType (a struct with a string)."""
+
+    def __init__(self, value: str = "") -> None:
+        self.value = value
+
+
+class NodeInPorts(_Leaf):
+    PORTS = (Port("int_port", type=int), Port("any_port", type=MyType))
+
+    def update(self) -> Status:
+        ok = self.get("int_port") is not None and self.get("any_port") is not None
+        return Status.SUCCESS if ok else Status.FAILURE
+
+
+class NodeOutPorts(_Leaf):
+    PORTS = (_out("int_port", int), _out("any_port", MyType))
+
+    def update(self) -> Status:
+        return Status.SUCCESS
+
+
+class NodeWithDefaultStrings(_Leaf):
+    """gtest_ports: defaults "hello", "{msg}" and "{=}"; raises on a value it did not expect."""
+
+    PORTS = (
+        Port("input", default=None),
+        Port("msgA", default="hello"),
+        Port("msgB", default="{msg}"),
+        Port("msgC", default="{=}"),
+    )
+
+    def update(self) -> Status:
+        want = {"input": "from XML", "msgA": "hello", "msgB": "ciao", "msgC": "hola"}
+        for name, value in want.items():
+            if self.get(name) != value:
+                raise PortError(f"failed {name}")
+        return Status.SUCCESS
+
+
+class SaySomething(_Leaf):
+    """sample_nodes' SaySomething: needs `message` (raises without it), SUCCESS."""
+
+    PORTS = (Port("message", default=None),)
+
+    def update(self) -> Status:
+        if self.get("message") is None:
+            raise PortError(f"{self.name}: missing required input [message]")
+        return Status.SUCCESS
+
+
+class CopyPorts(_Leaf):
+    """gtest_subtree: out = in (raises without in)."""
+
+    PORTS = (Port("in", default=None), _out("out", str))
+
+    def update(self) -> Status:
+        value = self.get("in")
+        if value is None:
+            raise PortError(f"{self.name}: missing required input [message]")
+        self.set_port("out", value)
+        return Status.SUCCESS
+
+
+class Assert(_Leaf):
+    """gtest_subtree: SUCCESS if `condition` is true."""
+
+    PORTS = (Port("condition", type=bool, default=None),)
+
+    def update(self) -> Status:
+        return Status.SUCCESS if self.get("condition") else Status.FAILURE
+
+
+class PrintToConsole(_Leaf):
+    """gtest_subtree: appends `message` to the main tree's `console` entry (BT.CPP appends to
+    a C++ vector); FAILURE without it."""
+
+    PORTS = (Port("message", default=None),)
+
+    def update(self) -> Status:
+        value = self.get("message")
+        if value is None:
+            return Status.FAILURE
+        CONSOLE.append(value)
+        return Status.SUCCESS
+
+
+#: What PrintToConsole printed, in order.
+CONSOLE: list[str] = []
+
+PORT_TEST_NODES: tuple[type[_Leaf], ...] = (
+    NodeWithIntPorts,
+    NodeWithStringPorts,
+    NodeWithDoublePorts,
+    NodeWithGenericPorts,
+    NodeWithAnyPorts,
+    NodeWithPorts,
+    NodeInPorts,
+    NodeOutPorts,
+    NodeWithDefaultStrings,
+    SaySomething,
+    CopyPorts,
+    Assert,
+    PrintToConsole,
+)
+
+
+def node_types() -> list[NodeType]:
+    return [from_behaviour_class(cls, cls.KIND, "tests") for cls in PORT_TEST_NODES]
