@@ -981,6 +981,9 @@ class _Loader:
         bind_enums = getattr(behaviour, "bind_enums", None)
         if callable(bind_enums):  # SwitchN: cases may name enums
             bind_enums(self.registry.enums)
+        bind_declared = getattr(behaviour, "bind_declared_entries", None)
+        if callable(bind_declared):  # SetBlackboard: parses text for a declared entry's type
+            bind_declared(self.entries)
         assert bound is not None
         install_conditions(behaviour, bound)
         return behaviour

@@ -8,6 +8,7 @@ src/actions/sleep_node.cpp).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from py_trees.common import Access, Status
@@ -82,6 +83,8 @@ class SetBlackboard(PortedBehaviour):
         if not self.output_key:
             raise PortError(f"SetBlackboard '{self.name}': output_key is empty")
         self.blackboard.register_key(key=self.output_key, access=Access.WRITE)
+        #: The tree's declared entries (key -> the loader's entry record, with its `type`).
+        self.declared: Mapping[str, Any] = {}
 
     def update(self) -> Status:
         binding = self.ports.bindings["value"]
@@ -96,6 +99,8 @@ class SetBlackboard(PortedBehaviour):
         else:
             value = binding.literal
             value = self._as_existing_type(value)
+        if isinstance(value, str):
+            value = self._as_declared_type(value)
         try:  # BT.CPP's Blackboard::set: an entry keeps the type it has
             value = check_entry_write(self.output_key, value)
         except PortError as e:
@@ -103,6 +108,35 @@ class SetBlackboard(PortedBehaviour):
         self.blackboard.set(self.output_key, value, overwrite=True)
         self.feedback_message = f"{self.output_key} = {value!r}"
         return Status.SUCCESS
+
+    def bind_declared_entries(self, entries: Mapping[str, Any]) -> None:
+        """The loader's hook: keep its live table of the entries the tree's ports declare
+        (key -> a record with the entry's `type`). BT.CPP creates those entries, typed, when
+        it builds the tree, so SetBlackboard parses a string for such an entry's type even
+        before anything has written it."""
+        self.declared = entries
+
+    def _as_declared_type(self, value: str) -> Any:
+        """A string for an entry not written yet that a port of the tree declared with a
+        bool, int or double type: parsed to that type (BT.CPP's `dst_entry->info.parseString`),
+        or PortError."""
+        try:
+            self.blackboard.get(self.output_key)
+        except KeyError:
+            pass
+        else:
+            return value  # an entry that holds a value: `_as_existing_type` and the type lock
+        entry = self.declared.get(self.output_key)
+        kind = getattr(entry, "type", None)
+        if kind not in (bool, int, float):
+            return value
+        try:
+            return Port(self.output_key, type=kind).parse_literal(value)
+        except PortError as e:
+            raise PortError(
+                f"SetBlackboard '{self.name}': cannot convert {value!r} to the {kind.__name__} "
+                f"a port declares '{self.output_key}' with ({e})"
+            ) from None
 
     def _as_existing_type(self, value: Any) -> Any:
         try:
