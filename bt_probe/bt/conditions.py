@@ -25,6 +25,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
+from bt_probe.bt.ports import POST_CONDITIONS, PRE_CONDITIONS
 from bt_probe.bt.script import Script, ScriptError, Value
 from bt_probe.bt.script_env import BlackboardEnvironment
 from bt_probe.errors import RunError
@@ -37,9 +38,6 @@ __all__ = [
     "install_conditions",
 ]
 
-#: In BT.CPP's order of evaluation.
-PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
-POST_CONDITIONS = ("_onSuccess", "_onFailure", "_onHalted", "_post")
 _FORCED = {"_failureIf": Status.FAILURE, "_successIf": Status.SUCCESS}
 #: Stands for BT.CPP's SKIPPED among the statuses the pre-conditions give.
 _SKIP = Status.INVALID

@@ -81,6 +81,8 @@ from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipp
 from bt_probe.bt.conditions import BoundScript, install_conditions
 from bt_probe.bt.ports import (
     ALLOWED_PORT_NAMES,
+    POST_CONDITIONS,
+    PRE_CONDITIONS,
     REQUIRED,
     RESERVED_ATTRIBUTES,
     SAME_NAME,
@@ -120,16 +122,7 @@ MODEL_TAGS = (*EXPLICIT_TAGS, "SubTree")
 #: Attributes Groot2 / BT.CPP write as metadata: accepted anywhere and ignored.
 METADATA_ATTRS = frozenset({"editable", "_fullpath", "_uid", "_description"})
 #: BT.CPP's pre/post-condition scripts (`bt_probe.bt.conditions`).
-SCRIPT_ATTRS = (
-    "_skipIf",
-    "_successIf",
-    "_failureIf",
-    "_while",
-    "_onSuccess",
-    "_onFailure",
-    "_onHalted",
-    "_post",
-)
+SCRIPT_ATTRS = (*PRE_CONDITIONS, *POST_CONDITIONS)
 #: The ports that hold a script, by node type: parsed at load time when literal.
 SCRIPT_PORTS: dict[str, tuple[str, ...]] = {
     "Script": ("code",),
@@ -225,18 +218,17 @@ _ALLOWED_IDS = (
     "an ID is not Root or root and holds no space, control character or any of "
     "< > & \" ' / \\ : * ? | ."
 )
-_TYPE_NAMES = TYPE_NAMES
 #: Entry types any port may meet: untyped (None) and BT::Any.
 _OPEN = (None, AnyValue)
 
 
 def type_aliases(kind: type) -> tuple[str, ...]:
-    return _TYPE_NAMES.get(kind, (type_name(kind),))
+    return TYPE_NAMES.get(kind, (type_name(kind),))
 
 
 def _model_type(text: str) -> type | None:
     text = text.strip()
-    for kind, names in _TYPE_NAMES.items():
+    for kind, names in TYPE_NAMES.items():
         if text in names:
             return kind
     return None
@@ -746,7 +738,7 @@ class _Loader:
             )
         if mp.type:
             mt = _model_type(mp.type)
-            if mt is not None and port.typed and port.type in _TYPE_NAMES and mt is not port.type:
+            if mt is not None and port.typed and port.type in TYPE_NAMES and mt is not port.type:
                 self.error(
                     file,
                     mp.line,

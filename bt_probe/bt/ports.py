@@ -42,22 +42,12 @@ SAME_NAME = "{=}"
 #: Characters BT.CPP's `findForbiddenChar` refuses in model names and port names (besides
 #: control characters).
 FORBIDDEN_NAME_CHARS = " \t\n\r<>&\"'/\\:*?|."
+#: BT.CPP's pre-conditions, in its order of evaluation, and its post-conditions
+#: (`bt_probe.bt.conditions` runs them; the loader reads them from any element).
+PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
+POST_CONDITIONS = ("_onSuccess", "_onFailure", "_onHalted", "_post")
 #: Attribute names BT.CPP reserves (`IsReservedAttribute`): never a port.
-RESERVED_ATTRIBUTES = frozenset(
-    {
-        "name",
-        "ID",
-        "_autoremap",
-        "_failureIf",
-        "_successIf",
-        "_skipIf",
-        "_while",
-        "_onSuccess",
-        "_onFailure",
-        "_onHalted",
-        "_post",
-    }
-)
+RESERVED_ATTRIBUTES = frozenset({"name", "ID", "_autoremap", *PRE_CONDITIONS, *POST_CONDITIONS})
 
 
 class AnyTypeAllowed:

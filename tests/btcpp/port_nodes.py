@@ -55,26 +55,23 @@ class NodeWithIntPorts(_Leaf):
         return Status.SUCCESS
 
 
-class NodeWithStringPorts(_Leaf):
+class _CopiesInput(_Leaf):
+    """FAILURE without an input; otherwise writes the input to `output` and succeeds."""
+
+    def update(self) -> Status:
+        value = self.get("input")
+        if value is None:
+            return Status.FAILURE
+        self.set_port("output", value)
+        return Status.SUCCESS
+
+
+class NodeWithStringPorts(_CopiesInput):
     PORTS = (Port("input", default=None), _out("output", str))
 
-    def update(self) -> Status:
-        value = self.get("input")
-        if value is None:
-            return Status.FAILURE
-        self.set_port("output", value)
-        return Status.SUCCESS
 
-
-class NodeWithDoublePorts(_Leaf):
+class NodeWithDoublePorts(_CopiesInput):
     PORTS = (Port("input", type=float, default=None), _out("output", float))
-
-    def update(self) -> Status:
-        value = self.get("input")
-        if value is None:
-            return Status.FAILURE
-        self.set_port("output", value)
-        return Status.SUCCESS
 
 
 class NodeWithGenericPorts(_Leaf):
