@@ -28,6 +28,7 @@ from bt_probe.bt.ports import (
     check_entry_write,
 )
 from bt_probe.bt.registry import Registry, from_behaviour_class
+from bt_probe.errors import RunError
 
 
 class IntNode(PortedBehaviour):
@@ -222,6 +223,25 @@ def test_a_port_written_as_same_name_reference_reads_its_own_name(tmp_path: Path
     assert tick(loaded) == Status.SUCCESS and entry("output") == 10
 
 
+def test_a_root_reference_reaches_the_main_trees_entry_from_any_subtree(tmp_path: Path) -> None:
+    body = tree(
+        '<Sequence><Script code="input := 3"/><SubTree ID="Outer"/></Sequence>',
+        extra='<BehaviorTree ID="Outer"><SubTree ID="Inner"/></BehaviorTree>'
+        '<BehaviorTree ID="Inner"><Sequence><Script code="input := 100"/>'
+        '<IntNode input="{@input}" output="{@doubled}"/></Sequence></BehaviorTree>',
+    ).replace('<root BTCPP_format="4">', '<root BTCPP_format="4" main_tree_to_execute="Main">')
+    loaded = load(tmp_path, body)
+    assert tick(loaded) == Status.SUCCESS
+    # The inner Script's `input` is the SubTree's own; {@input} and {@doubled} are the root's.
+    assert entry("input") == 3 and entry("doubled") == 6
+
+
+@pytest.mark.parametrize("text", ["{@}", "{@1x}", "{@ a}", "{@@a}"])
+def test_a_malformed_root_reference_is_a_load_error(tmp_path: Path, text: str) -> None:
+    error = load_error(tmp_path, tree(f'<IntNode input="{text}"/>'))
+    assert "malformed blackboard reference" in str(error)
+
+
 # -- load-time type checks across nodes (xml_parsing.cpp createNodeFromXML, "The creation
 #    of the tree failed because the port ... was initially created with type") ------------
 
@@ -323,6 +343,49 @@ def test_an_untyped_output_locks_its_entry_at_its_first_write(tmp_path: Path) ->
     assert tick(loaded) == Status.SUCCESS and entry("v") == 42
     Blackboard.set("/v", 1)
     assert tick(loaded) == Status.SUCCESS
+
+
+@pytest.mark.parametrize(
+    ("script", "why"),
+    [
+        ("n := 1|n := 'abc'", "which holds an integer"),
+        ("n := 1|n := 2.5", "which holds an integer"),
+        ("s := 'text'|s := 5", "which holds a string"),
+        ("b := true|b := 'maybe'", "which holds a boolean"),
+    ],
+)
+def test_a_script_cannot_change_the_type_of_an_entry(tmp_path: Path, script: str, why: str) -> None:
+    """Two Script nodes: the second finds the entry the first wrote, typed, on the blackboard."""
+    first, second = script.split("|")
+    body = f'<Sequence><Script code="{first}"/><Script code="{second}"/></Sequence>'
+    loaded = load(tmp_path, tree(body))
+    with pytest.raises(RunError, match="can't assign") as info:
+        tick(loaded)
+    assert why in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_script_converts_what_the_entry_type_allows(tmp_path: Path) -> None:
+    first = "n := 1; f := 1.5; s := 'a'; m := 4"
+    second = "n := '7'; f := 2; s := 'b'; m = 6.0"
+    body = f'<Sequence><Script code="{first}"/><Script code="{second}"/></Sequence>'
+    loaded = load(tmp_path, tree(body))
+    assert tick(loaded) == Status.SUCCESS
+    assert (entry("n"), entry("f"), entry("s"), entry("m")) == (7, 2.0, "b", 6)
+    assert type(entry("f")) is float and type(entry("m")) is int
+
+
+def test_a_script_parses_text_for_an_empty_entry_a_typed_port_declares(tmp_path: Path) -> None:
+    loaded = load(
+        tmp_path, tree('<Sequence><Script code="k := \'21\'"/><IntNode input="{k}"/></Sequence>')
+    )
+    assert tick(loaded) == Status.SUCCESS and entry("k") == 21
+
+
+def test_a_script_refuses_text_an_empty_typed_entry_cannot_parse(tmp_path: Path) -> None:
+    body = '<Sequence><Script code="k := \'many\'"/><IntNode input="{k}"/></Sequence>'
+    loaded = load(tmp_path, tree(body))
+    with pytest.raises(RunError, match=r"cannot assign to 'k'.*type int"):
+        tick(loaded)
 
 
 # -- names BT.CPP refuses (xml_parsing.cpp validateModelName, VerifyXML; basic_types.cpp

@@ -281,3 +281,81 @@ def test_any_condition_script_is_loaded_or_refused_with_a_tree_error(text: str) 
         tree.tick()
     except RunError as e:
         assert "\n" not in str(e)
+
+
+def test_views_show_a_skipped_node_idle_as_bt_cpp_does(tmp_path: Path) -> None:
+    """ticks.json's letters, the drawn statuses and the .btlog/Groot2 transitions leave a
+    skipped node IDLE (BT.CPP's executeTick keeps its status when a pre-condition skips it);
+    a node skipped while running is halted to IDLE."""
+    from bt_probe.bt.tick_statuses import (
+        BtcppStatuses,
+        TickedVisitor,
+        displayed,
+        parents,
+        status_letters,
+    )
+
+    tree = tree_of(
+        tmp_path,
+        '<Sequence><Script name="set" code="go := true"/>'
+        '<Sleep name="nap" msec="1000" _while="go"/>'
+        '<Sequence name="inner" _skipIf="true"><AlwaysFailure name="never"/></Sequence>'
+        "</Sequence>",
+    )
+    visitor = TickedVisitor()
+    tree.visitors.append(visitor)
+    nodes = list(tree.root.iterate())
+    index = {n.name: i for i, n in enumerate(nodes)}
+    parent = parents(nodes)
+    logged = BtcppStatuses(parent, [bool(n.children) for n in nodes])
+    rows, hits, changes = [], [], []
+    for go in (True, False):
+        BB.set("go", go)
+        tree.tick()
+        rows.append(status_letters(nodes))
+        hits.append(visitor.row(nodes))
+        changes.append({nodes[i].name: letter for i, letter in logged.step(rows[-1], hits[-1])})
+    assert tree.root.status == Status.SUCCESS
+    # tick 1: the Sleep runs; tick 2: its _while is false, so it is halted and skipped, and
+    # the inner Sequence is skipped by its _skipIf: the outer Sequence succeeds.
+    assert rows[0][index["nap"]] == "R" and rows[1][index["nap"]] == "-"
+    assert rows[1][index["inner"]] == "-" and hits[1][index["inner"]] == "x"
+    assert hits[1][index["never"]] == "."
+    shown = displayed(rows, hits, parent)
+    assert shown[1][index["nap"]] == "-" and shown[1][index["inner"]] == "-"
+    assert changes[0]["nap"] == "R" and changes[1]["nap"] == "-"  # halted: RUNNING -> IDLE
+    assert "inner" not in changes[0] and "inner" not in changes[1]  # never leaves IDLE
+    assert changes[1]["Sequence"] == "S"
+
+
+def test_a_skipped_child_keeps_the_delay_and_the_timeout_running(tmp_path: Path) -> None:
+    """BT.CPP's Delay and Timeout keep their timer across a SKIPPED child (delay_node.cpp,
+    timeout_node.cpp: only a result or a halt ends it): re-ticked by a Parallel, which halts no
+    skipped child, the Delay ticks its child at once instead of delaying again, and the Timeout
+    keeps its first deadline."""
+    now = [0.0]
+    path = tmp_path / "t.xml"
+    path.write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="Main">'
+        '<Parallel success_count="-1" failure_count="1">'
+        '<Delay delay_msec="500"><AlwaysSuccess name="late" _skipIf="skip"/></Delay>'
+        '<Timeout msec="1000"><Sleep name="nap" msec="5000" _skipIf="skip"/></Timeout>'
+        '<Sleep name="wait" msec="10000"/>'
+        "</Parallel></BehaviorTree></root>"
+    )
+    tree = py_trees.trees.BehaviourTree(load_tree(path).root)
+    tree.setup(clock=lambda: now[0])
+    delay, timeout = tree.root.children[:2]
+    BB.set("skip", True)
+    for t, expected in ((0.0, "RUNNING"), (0.6, "RUNNING"), (0.7, "RUNNING")):  # "wait" runs
+        now[0] = t
+        assert tick(tree) == expected
+    assert was_skipped(delay) and was_skipped(timeout)
+    BB.set("skip", False)
+    now[0] = 0.8
+    assert tick(tree) == "RUNNING"
+    assert delay.status == Status.SUCCESS and not was_skipped(delay)  # no second delay
+    assert timeout.status == Status.RUNNING  # "nap" runs now, under the timer set at 0.0
+    now[0] = 1.65
+    assert tick(tree) == "FAILURE"  # past the first deadline; one set again at 0.8 is 1.8 s
+    assert timeout.status == Status.FAILURE

@@ -93,6 +93,7 @@ from bt_probe.bt.ports import (
     PortError,
     blackboard_reference,
     name_problem,
+    root_reference,
     type_name,
 )
 from bt_probe.bt.registry import NodeMeta, NodeType, Registry
@@ -1099,6 +1100,9 @@ class _Loader:
         return None
 
     def _resolve(self, el: Element, scope: _Scope, text: str, what: str) -> _Value | None:
+        root = root_reference(text)
+        if root is not None:  # `{@key}`: the main tree's entry, past every SubTree scope
+            return _Value("{" + root + "}")
         try:
             key = blackboard_reference(text)
         except PortError as e:

@@ -37,6 +37,7 @@ Direction = Literal["input", "output", "inout"]
 #: A BehaviorTree.CPP node kind.
 Kind = Literal["Action", "Condition", "Control", "Decorator", "SubTree"]
 _REF = re.compile(r"^\{([A-Za-z_][A-Za-z0-9_]*)\}$")
+_ROOT_REF = re.compile(r"^\{@([A-Za-z_][A-Za-z0-9_]*)\}$")
 #: `{=}` (BT.CPP `getRemappedKey`): the entry with the port's own name.
 SAME_NAME = "{=}"
 #: Characters BT.CPP's `findForbiddenChar` refuses in model names and port names (besides
@@ -185,6 +186,15 @@ class Port:
         if self.minimum is not None and value < self.minimum:
             raise PortError(f"port '{self.name}': {value!r} is below the minimum {self.minimum}")
         return value
+
+
+def root_reference(value: Any) -> str | None:
+    """The key of a `{@key}` reference (the main tree's entry, whatever the SubTree), or None."""
+    if isinstance(value, str):
+        m = _ROOT_REF.match(value.strip())
+        if m:
+            return m.group(1)
+    return None
 
 
 def blackboard_reference(value: Any) -> str | None:

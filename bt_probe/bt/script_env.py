@@ -9,11 +9,12 @@ A `KeyResolver` maps a script variable (name, root) to that key, or to the liter
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Container
+from collections.abc import Callable, Container, Mapping
 from dataclasses import dataclass
 
 import py_trees
 
+from bt_probe.bt.ports import PortError, check_entry_write
 from bt_probe.bt.script import ScriptError, Value
 
 __all__ = ["BlackboardEnvironment", "KeyResolver", "Literal", "identity_keys", "literal_value"]
@@ -92,7 +93,28 @@ class BlackboardEnvironment:
                 " (remap it to a {key} to write it)",
                 1,
             )
-        py_trees.blackboard.Blackboard.set("/" + target, value)
+        py_trees.blackboard.Blackboard.set("/" + target, self._locked(name, target, value))
+
+    def _locked(self, name: str, target: str, value: Value) -> Value:
+        """`value` as an entry not written yet takes it: one that a typed port of the tree
+        declared parses a string to the port's type, as BT.CPP's typed entries do. (The
+        evaluator itself keeps the type of an entry that holds a value.)"""
+        kind = self._declared_type(target)
+        if not isinstance(value, str) or kind is None or kind is str:
+            return value
+        if py_trees.blackboard.Blackboard.storage.get("/" + target) is not None:
+            return value
+        try:
+            return check_entry_write(target, value, kind)
+        except PortError as e:
+            raise ScriptError(f"cannot assign to '{name}': {e}", 1) from None
+
+    def _declared_type(self, target: str) -> type | None:
+        """The type a typed port of the tree declared entry `target` with, if known."""
+        if isinstance(self.declared, Mapping):
+            kind = getattr(self.declared.get(target), "type", None)
+            return kind if isinstance(kind, type) else None
+        return None
 
     def exists(self, name: str, root: bool) -> bool:
         target = self.resolve(name, root)

@@ -10,6 +10,8 @@ what a node shows between its results:
   Fallback was still running the alternative because it had failed.
 - py_trees leaves the children of a finished node as they were until the node is ticked
   again; BT.CPP shows them IDLE at once.
+- A skipped node (a `_skipIf` that held, ...) returns py_trees' SUCCESS, marked skipped;
+  BT.CPP leaves its status as it was (IDLE), so the record writes it as IDLE.
 
 `displayed` gives BT.CPP's view per tick: a ticked node shows what it returned; a node not
 ticked keeps what it showed, unless it was halted (RUNNING, then INVALID) or its parent's
@@ -25,9 +27,25 @@ from collections.abc import Iterator, Sequence
 
 import py_trees
 from py_trees.behaviour import Behaviour
+from py_trees.common import Status
+
+from bt_probe.bt.builtins.skipping import SKIPPED_ATTR
 
 #: The letters ticks.json uses.
 IDLE, RUNNING, SUCCESS, FAILURE = "-", "R", "S", "F"
+_LETTER = {Status.SUCCESS: SUCCESS, Status.FAILURE: FAILURE, Status.RUNNING: RUNNING}
+
+
+def status_letters(nodes: Sequence[Behaviour]) -> str:
+    """This tick's `statuses` string for `nodes`. A node skipped on this tick (SUCCESS with
+    `bt_skipped`, see bt_probe.bt.builtins.skipping) is IDLE, as BT.CPP leaves a skipped node."""
+    return "".join(
+        [
+            IDLE if s is Status.SUCCESS and n.__dict__.get(SKIPPED_ATTR) else _LETTER.get(s, IDLE)
+            for n in nodes
+            for s in (n.status,)
+        ]
+    )
 
 
 class TickedVisitor(py_trees.visitors.VisitorBase):
@@ -141,6 +159,9 @@ class BtcppStatuses:
                     log(d, IDLE)
 
         def visit(i: int) -> None:
+            if own[i] == IDLE:  # ticked, yet IDLE: skipped, or halted within the tick
+                halt(i)
+                return
             if own[i] == RUNNING or (controls[i] and logged[i] == IDLE):
                 log(i, RUNNING)
             for c in kids[i]:

@@ -21,7 +21,7 @@ import py_trees
 from py_trees.common import Status
 
 from bt_probe.bt.loader import load_tree
-from bt_probe.bt.tick_statuses import TickedVisitor
+from bt_probe.bt.tick_statuses import TickedVisitor, status_letters
 from bt_probe.errors import Terminated
 from bt_probe.model.kinematics import IK_TOLERANCE
 from bt_probe.model.robot_description import RobotDescription, load_robot
@@ -262,7 +262,7 @@ def run(
         while True:
             t = t_tick = robot.time  # when this period's commands go out
             tick(tree, robot)
-            tick_statuses.append("".join([_LETTER[n.status] for n in nodes]))
+            tick_statuses.append(status_letters(nodes))
             ticked_rows.append(ticked.row(nodes))
             if publisher is not None:
                 publisher.update(tick_statuses[-1], ticked_rows[-1])
@@ -471,9 +471,6 @@ def _end_stance(walk: Walk, truth: Truth | None) -> list[dict[str, Any]]:
         }
         for i, name in enumerate(robot.names)
     ]
-
-
-_LETTER = {Status.SUCCESS: "S", Status.FAILURE: "F", Status.RUNNING: "R", Status.INVALID: "-"}
 
 
 def _detected(event: Any, probes: list[ProbeRecord]) -> bool:

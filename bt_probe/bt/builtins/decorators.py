@@ -28,7 +28,12 @@ from py_trees.common import Status
 
 from bt_probe.bt.builtins.clock import Clock, clock_from_setup, require_clock
 from bt_probe.bt.builtins.controls import PortReader
-from bt_probe.bt.builtins.skipping import clear_skipped, mark_skipped, was_skipped
+from bt_probe.bt.builtins.skipping import (
+    SKIPPED_ATTR,
+    clear_skipped,
+    mark_skipped,
+    was_skipped,
+)
 from bt_probe.bt.ports import Port
 
 __all__ = [
@@ -246,6 +251,10 @@ class _Clocked(PortReader, py_trees.decorators.Decorator):
         self.clock: Clock | None = None
         self.msec = 0
         self.started = 0.0
+        #: BT.CPP's timeout_started_ / delay_started_: the timer runs from the first tick
+        #: until the node finishes or is halted; a skipped child ends neither, so the next
+        #: tick goes on with the same timer.
+        self.timing = False
 
     def update(self) -> Status:  # unused: tick() is overridden
         return self.status
@@ -256,6 +265,12 @@ class _Clocked(PortReader, py_trees.decorators.Decorator):
     def _start(self, port: str) -> None:
         self.started = require_clock(self.clock, _who(self))()
         self.msec = self.read_port(port)
+        self.timing = True
+
+    def terminate(self, new_status: Status) -> None:
+        # py_trees calls terminate before it sets the new status: read the mark itself
+        if not (new_status == Status.SUCCESS and getattr(self, SKIPPED_ATTR, False)):
+            self.timing = False
 
     def elapsed_ms(self) -> float:
         return (require_clock(self.clock, _who(self))() - self.started) * 1000.0
@@ -282,7 +297,8 @@ class Timeout(_Clocked):
     without ticking the child again. `msec=0` means no timeout at all (BT.CPP only arms its
     timer for msec > 0). Difference: BT.CPP's timer fires on wall time between ticks; this one
     reads the backend clock at each tick, so the child is halted on the first tick at or after
-    the deadline.
+    the deadline. A skipped child (SKIPPED is not a result) keeps the timer: the deadline is
+    still the one set when the node started.
     """
 
     PORTS = (
@@ -302,7 +318,7 @@ class Timeout(_Clocked):
 
     def tick(self) -> Iterator[Behaviour]:
         clear_skipped(self)
-        if self.status != Status.RUNNING:
+        if not self.timing:
             self.initialise()
         elif (
             self.msec > 0
@@ -324,7 +340,8 @@ class Delay(_Clocked):
     passed, the child is ticked on every tick until it finishes, then the next start delays
     again. Difference: BT.CPP's timer fires on wall time; this reads the backend clock, so the
     child is first ticked on the first tick at or after the delay (in the first tick itself
-    for delay_msec=0).
+    for delay_msec=0). After a skipped child the delay is not started again: the child is
+    ticked at once on the next tick, as in BT.CPP.
     """
 
     PORTS = (
@@ -346,7 +363,7 @@ class Delay(_Clocked):
 
     def tick(self) -> Iterator[Behaviour]:
         clear_skipped(self)
-        if self.status != Status.RUNNING:
+        if not self.timing:
             self.initialise()
         if not self.delay_complete:
             if self.elapsed_ms() + _EPS_MS < self.msec:
