@@ -26,6 +26,7 @@ from bench_common import write_result
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
+from bt_probe.bt import py_trees_compat
 from bt_probe.bt.loader import SubTreeNode, load_tree
 from bt_probe.run.runner import RunSpec, prepare, run
 
@@ -62,7 +63,7 @@ def mirror(node: Behaviour, leaves: dict[int, list[str]], clock: list[int]) -> B
     kind = getattr(getattr(node, "bt_meta", None), "type", type(node).__name__)
     kids = [mirror(c, leaves, clock) for c in node.children]
     if isinstance(node, SubTreeNode):
-        return py_trees.decorators.PassThrough(node.name, kids[0])
+        return py_trees_compat.PassThrough(node.name, kids[0])
     if kind in ("Sequence", "ReactiveSequence"):
         return py_trees.composites.Sequence(node.name, memory=kind == "Sequence", children=kids)
     if kind in ("Fallback", "ReactiveFallback"):
@@ -125,7 +126,7 @@ def tick_costs() -> dict[str, float]:
 def main() -> None:
     result = {
         "python": platform.python_version(),
-        "py_trees": py_trees.__version__ if hasattr(py_trees, "__version__") else "2.6",
+        "py_trees": py_trees_compat.version(),
         "machine": platform.machine(),
         **load_times(),
         **tick_costs(),

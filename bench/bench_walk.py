@@ -36,6 +36,7 @@ import py_trees
 from bench_common import machine, write_result
 from py_trees.common import Status
 
+from bt_probe.bt import py_trees_compat
 from bt_probe.run import runner
 from bt_probe.run.runner import RunSpec
 
@@ -227,7 +228,7 @@ def main() -> None:
                 walks["median_wall_s"] / inst["whole_tick"]["total_s"], 3
             ),
         },
-        "machine": machine(load_before, py_trees=getattr(py_trees, "__version__", "?")),
+        "machine": machine(load_before, py_trees=py_trees_compat.version()),
     }
     out = write_result("walk", result)
 

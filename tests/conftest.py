@@ -8,15 +8,18 @@ test, after the robot.
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
 from collections.abc import Callable
 
+import py_trees
 import pytest
 from hypothesis import settings
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from bt_probe.behaviours import NonProbeStep
+from bt_probe.bt import py_trees_compat
 from bt_probe.model.testbed import Testbed
 from bt_probe.robot.facade import Robot
 from bt_probe.testing import Ticker, make_robot, run_to_end
@@ -29,6 +32,19 @@ Rig = tuple[Robot, FootholdLedger, Testbed]
 settings.register_profile("repeatable", derandomize=True, print_blob=True)
 settings.register_profile("explore", derandomize=False, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    """The py_trees this run imports, and the range bt_probe declares: `make test` runs the
+    suite on the newest and on the oldest supported release (docs/architecture.md). Shown
+    unless -q (the Makefile passes --verbosity=0 over pyproject's -q)."""
+    declared = [
+        r for r in importlib.metadata.requires("bt_probe") or [] if r.startswith("py_trees")
+    ]
+    return (
+        f"py_trees {py_trees_compat.version()} from {os.path.dirname(py_trees.__file__)}"
+        f" (bt_probe requires {', '.join(declared) or 'py_trees'})"
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
