@@ -10,7 +10,7 @@ OUT    ?= runs/demo
 INSTALLED := build/installed
 
 .PHONY: venv sysdeps browser demo test lint format bench experiments campaigns clean installed lint-imports \
-	typecheck
+	typecheck docs test-pytrees-low
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "make: install Python 3.11+ ($(PYTHON) not found)"; exit 1; }
@@ -43,9 +43,47 @@ demo: venv sysdeps
 	$(VENV)/bin/bt-probe run probe_walk --backend kinematic --testbed experiment-a --seed 0 --out $(OUT) --force
 	@echo "demo: the walk's result is in $(OUT)/result.json (details in $(OUT)/record.json)"
 
+# The suite runs twice, on both ends of the py_trees range pyproject.toml declares: in .venv
+# on the newest release, then in test-pytrees-low's environment on the oldest.
+# --verbosity=0 (over pyproject's -q) shows pytest's header, which names the py_trees run.
 test: venv sysdeps browser lint-imports typecheck
 	$(VENV)/bin/ruff check .
-	BT_PROBE_REQUIRE_BROWSER=1 $(PY) -m pytest
+	BT_PROBE_REQUIRE_BROWSER=1 $(PY) -m pytest --verbosity=0
+	@$(MAKE) --no-print-directory test-pytrees-low
+
+# The second environment: the oldest py_trees bt_probe supports (PY_TREES_LOW, the oldest that
+# ROS 2 Humble or Jazzy shipped; bt_probe/bt/py_trees_compat.py says what differs), made by uv
+# from the package index in build/ and remade when pyproject.toml changes (--seed: with pip, as
+# the tests that build wheels expect); its own numba cache.
+# It runs every test module but PY_TREES_LOW_SKIP, which lists the ones that do not depend on
+# the py_trees release: modules that never import py_trees (kinematics, geometry, posing,
+# kernels, models, the collapse detector), and the slow PyBullet, servo-emulator, Dask campaign,
+# experiment, browser and wheel modules, whose trees are the shipped walks the kept modules
+# already tick on the kinematic robot (test_walk, test_cli, test_behaviours, ...). Everything
+# that builds, ticks, draws, exports or records a tree stays: the BT.CPP nodes and gtest cases,
+# the loader, scripting and pre-conditions, behaviours, walks, CLI, render, Groot2, btlog.
+PY_TREES_LOW      ?= 2.2.1
+PY_TREES_LOW_VENV := build/venv-py_trees-$(PY_TREES_LOW)
+PY_TREES_LOW_SKIP := \
+	tests/test_force_model.py tests/test_geometry.py tests/test_gravity_comp.py \
+	tests/test_kinematics.py tests/test_leg_kernels.py tests/test_motion.py tests/test_posing.py \
+	tests/test_posing_kernel.py tests/test_robot_model.py tests/test_testbed.py \
+	tests/test_urdf.py tests/test_foot_contact.py tests/test_collapse_svm.py \
+	tests/test_pybullet_backend.py tests/test_dxl_emulator.py tests/test_dxl_physics.py \
+	tests/test_servo_backend.py tests/test_hil.py \
+	tests/test_groot2.py::test_a_client_polls_a_walk_on_the_servo_backend \
+	tests/test_campaign.py tests/test_experiments.py tests/test_report.py tests/test_wheel.py
+
+$(PY_TREES_LOW_VENV)/.installed-stamp: pyproject.toml $(STAMP)
+	rm -rf $(PY_TREES_LOW_VENV)
+	$(VENV)/bin/uv venv --quiet --seed --python $(PYTHON) $(PY_TREES_LOW_VENV)
+	$(VENV)/bin/uv pip install --quiet --python $(PY_TREES_LOW_VENV)/bin/python \
+	  -e '.[dev]' 'py_trees==$(PY_TREES_LOW)'
+	@touch $@
+
+test-pytrees-low: $(PY_TREES_LOW_VENV)/.installed-stamp sysdeps
+	NUMBA_CACHE_DIR=$(CURDIR)/$(PY_TREES_LOW_VENV)/numba-cache $(PY_TREES_LOW_VENV)/bin/python \
+	  -m pytest --verbosity=0 $(foreach t,$(PY_TREES_LOW_SKIP),$(if $(findstring ::,$(t)),--deselect,--ignore)=$(t))
 
 # The package laid out as a wheel installs it (behaviours/ and backends/ inside bt_probe/),
 # for the tools that read the files rather than import them: import-linter and mypy.
@@ -71,6 +109,12 @@ lint: venv
 format: venv
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
+
+# The docs site (mkdocs.yml) into build/site. --strict: any warning (a broken link, a page
+# left out of the nav, a docstring mkdocstrings cannot read) fails the build. `make test`
+# builds it too (tests/test_docs_site.py). NO_MKDOCS_2_WARNING: mkdocs-material's banner.
+docs: venv
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --clean
 
 bench: venv
 	$(PY) bench/bench_geometry.py
@@ -99,6 +143,15 @@ experiments: venv
 campaigns: venv
 	$(VENV)/bin/bt-probe campaign --terrains random:1000:7 --backend kinematic --workers $(WORKERS) --out runs/campaigns/random-kinematic
 	$(VENV)/bin/bt-probe campaign --terrains random:100:7 --backend pybullet --workers $(WORKERS) --out runs/campaigns/random-pybullet
+
+# The release: sdist and wheel in dist/. `python -m build` builds the wheel from the sdist, in
+# an isolated environment of its own (setuptools from the package index), so a file the sdist
+# lacks fails here; tests/test_wheel.py installs a wheel alone and walks it.
+.PHONY: dist
+dist: venv
+	rm -rf dist
+	$(PY) -m build --outdir dist .
+	@ls -l dist
 
 clean:
 	rm -rf runs build .pytest_cache .ruff_cache .mypy_cache .hypothesis

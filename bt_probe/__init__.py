@@ -16,7 +16,9 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+#: The one place the version is written: pyproject.toml reads it (`[tool.setuptools.dynamic]`),
+#: `bt-probe --version` prints it. CHANGELOG.md says what each version brought.
+__version__ = "0.2.0"
 
 #: Public name -> the module that defines it.
 _PUBLIC = {
