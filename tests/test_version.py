@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from checkout_files import checkout_files
 
 import bt_probe
 
@@ -34,17 +35,11 @@ def test_bt_probe_version_prints_the_installed_version(tmp_path: Path) -> None:
 def test_the_version_is_written_in_one_file() -> None:
     """The literal is in bt_probe/__init__.py and nowhere else that ships or builds (the
     changelog and the docs name versions as history, so they do not count)."""
-    listed = subprocess.run(
-        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-        cwd=ROOT,
-        capture_output=True,
-        check=True,
-    ).stdout.decode()
     literal = re.compile(r"(?<![\d.])" + re.escape(bt_probe.__version__) + r"(?![\d.])")
     holders = []
-    for name in sorted(set(filter(None, listed.split("\0")))):
+    for name in checkout_files(ROOT):
         path = ROOT / name
-        if name == "CHANGELOG.md" or name.startswith("docs/") or not path.is_file():
+        if name == "CHANGELOG.md" or name.startswith("docs/"):
             continue
         if literal.search(path.read_bytes().decode("utf-8", errors="replace")):
             holders.append(name)

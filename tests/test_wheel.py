@@ -23,6 +23,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
+from checkout_files import checkout_files
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not (ROOT / ".git").exists(), reason="needs the git checkout")
@@ -42,16 +43,9 @@ def built_wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ignored ones: no build output, no venv, no runs)."""
     root = tmp_path_factory.mktemp("wheel")
     src = root / "src"
-    listed = subprocess.run(
-        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-        cwd=ROOT,
-        capture_output=True,
-        check=True,
-    ).stdout.decode()
-    for name in sorted(set(filter(None, listed.split("\0")))):
-        if (ROOT / name).is_file():
-            (src / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / name, src / name)
+    for name in checkout_files(ROOT):
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, src / name)
     pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--quiet"]
     flags = ["--no-deps", "--no-index", "--no-build-isolation"]
     subprocess.run([*pip, "wheel", *flags, "-w", str(root / "dist"), str(src)], check=True)
