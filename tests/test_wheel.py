@@ -2,7 +2,7 @@
 
 Editable installs (the venv of `make test`) read the source tree, so a package left out of
 pyproject's list, or a data file outside its globs, shows only in a built wheel. The wheel is
-built from the tracked files, installed into a directory of its own and used from there.
+built from the checkout's files, and its contents are checked against them.
 
 A user gets more than the files: `pip install bt_probe-*.whl` into a venv of their own, the
 dependencies from the package index. The last test does that, outside the checkout, and runs
@@ -53,22 +53,9 @@ def built_wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return whl
 
 
-@pytest.fixture(scope="module")
-def wheel(built_wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, set[str]]:
-    """(the wheel installed into a directory of its own, the names the wheel holds)."""
-    whl = built_wheel
-    with zipfile.ZipFile(whl) as z:
+def test_every_module_and_data_file_is_in_the_wheel(built_wheel: Path) -> None:
+    with zipfile.ZipFile(built_wheel) as z:
         names = set(z.namelist())
-    site = tmp_path_factory.mktemp("site")
-    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--quiet"]
-    subprocess.run(
-        [*pip, "install", "--no-deps", "--no-index", "--target", str(site), str(whl)], check=True
-    )
-    return site, names
-
-
-def test_every_module_and_data_file_is_in_the_wheel(wheel: tuple[Path, set[str]]) -> None:
-    _, names = wheel
     config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     package_dir = config["tool"]["setuptools"]["package-dir"]
     tracked = subprocess.run(
@@ -83,27 +70,6 @@ def test_every_module_and_data_file_is_in_the_wheel(wheel: tuple[Path, set[str]]
     assert len(wanted) > 100  # the mapping found the package, not nothing
     missing = sorted(wanted - names)
     assert not missing, f"not in the wheel: {missing}"
-
-
-def test_the_installed_wheel_runs_an_experiment(
-    wheel: tuple[Path, set[str]], tmp_path: Path
-) -> None:
-    site, _ = wheel
-    env = {**os.environ, "PYTHONPATH": str(site)}
-    probe = "import bt_probe, sys; print(bt_probe.__file__)"
-    where = subprocess.run(
-        [sys.executable, "-c", probe], env=env, cwd=tmp_path, capture_output=True, text=True
-    )
-    assert where.stdout.startswith(str(site)), where.stdout  # the wheel's copy, not the checkout
-    proc = subprocess.run(
-        [sys.executable, "-m", "bt_probe", "experiment", "A", "--runs", "1", "--out", "a"],
-        env=env,
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-    )
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert (tmp_path / "a" / "summary.json").is_file()
 
 
 def test_the_wheel_carries_the_licence_version_and_project_urls(built_wheel: Path) -> None:
@@ -215,6 +181,12 @@ def test_the_wheel_alone_in_a_fresh_venv_walks_renders_validates_and_classifies(
     assert {"record.json", "ticks.json", "series.npz"} <= {
         p.name for p in (work / "walk").iterdir()
     }
+
+    # an experiment: bt_probe.run.experiments and its data ship too (they once did not)
+    experiment = run(cli, "experiment", "A", "--runs", "1", "--backend", "kinematic", "--out", "a")
+    assert experiment.returncode == 0, experiment.stderr[-3000:]
+    summary = json.loads((work / "a" / "summary.json").read_text(encoding="utf-8"))
+    assert (summary["experiment"], summary["runs"], summary["crossed"]) == ("A", 1, 1), summary
 
     # a testbed with a mistake in it: the shipped materials table names what is known
     bad_testbed = work / "bad_testbed.toml"
