@@ -130,13 +130,7 @@ class SetBlackboard(PortedBehaviour):
         kind = getattr(entry, "type", None)
         if kind not in (bool, int, float):
             return value
-        try:
-            return Port(self.output_key, type=kind).parse_literal(value)
-        except PortError as e:
-            raise PortError(
-                f"SetBlackboard '{self.name}': cannot convert {value!r} to the {kind.__name__} "
-                f"a port declares '{self.output_key}' with ({e})"
-            ) from None
+        return self._parse_as(value, kind, f"a port declares '{self.output_key}' with")
 
     def _as_existing_type(self, value: Any) -> Any:
         try:
@@ -145,14 +139,18 @@ class SetBlackboard(PortedBehaviour):
             return value
         kind = type(existing)
         if isinstance(value, str) and kind in (bool, int, float):
-            try:
-                return Port(self.output_key, type=kind).parse_literal(value)
-            except PortError as e:
-                raise PortError(
-                    f"SetBlackboard '{self.name}': cannot convert {value!r} to the "
-                    f"{kind.__name__} already in '{self.output_key}' ({e})"
-                ) from None
+            return self._parse_as(value, kind, f"already in '{self.output_key}'")
         return value
+
+    def _parse_as(self, text: str, kind: type, whose: str) -> Any:
+        """`text` parsed to `kind`; PortError naming the node and `whose` type it is."""
+        try:
+            return Port(self.output_key, type=kind).parse_literal(text)
+        except PortError as e:
+            raise PortError(
+                f"SetBlackboard '{self.name}': cannot convert {text!r} to the "
+                f"{kind.__name__} {whose} ({e})"
+            ) from None
 
 
 class UnsetBlackboard(PortedBehaviour):
