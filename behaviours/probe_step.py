@@ -5,7 +5,6 @@ XML: `<ProbeStep leg="{swing_leg}" foothold="primary"/>`
 
 from __future__ import annotations
 
-import math
 from functools import cache
 from typing import TYPE_CHECKING, Any
 
@@ -74,8 +73,9 @@ class ProbeStep(WalkBehaviour):
             "input",
             str,
             "point",
-            "what is tested: the probe point alone (the paper), or the whole foothold region, "
-            "every spot a foot of this gait will stand on for it, rearmost first",
+            "what is tested: the probe point alone (the paper), or the whole foothold region: "
+            "the ground under the front of the foot that will stand on the point, then every "
+            "spot a foot of this gait will stand on for it, rearmost first",
             choices=("point", "region"),
         ),
     )
@@ -108,9 +108,15 @@ class ProbeStep(WalkBehaviour):
         return probing.probe_target(self.walker, leg, self.port("foothold"))
 
     def spots(self, leg: str, target_xy: np.ndarray) -> list[np.ndarray]:
-        """The spots to test for the foothold at `target_xy`, the point itself last."""
+        """The spots to test for the foothold at `target_xy`, the point itself last. For a
+        region, the lead spot ahead of the point first, then the followers' spots, rearmost
+        first: the first spot on a patch is the one that breaks it, and this order makes it
+        the deepest one inside, whether the patch lies ahead of the point (the lead spot) or
+        ends just behind it (the back foot's spot), so its push is not one shared with the
+        sound ground across the patch's edge."""
         if self.port("spots") == "region" and self.ledger.is_leader(leg):
-            return [*self.ledger.follower_spots(leg, target_xy), target_xy]
+            lead, followers = self.ledger.lead_spots(target_xy), self.ledger.follower_spots
+            return [*lead, *followers(leg, target_xy), target_xy]
         return [target_xy]
 
     def run(self) -> Task:
@@ -125,9 +131,10 @@ class ProbeStep(WalkBehaviour):
             return Status.FAILURE
         spots = self.spots(leg, target_xy)
         tested: list[float] = []
+        touched_z = 0.0  # where the foot last touched the ground (m, world)
         for k, spot_xy in enumerate(spots):
             spot = on_ground(spot_xy)
-            behind = math.dist(target_xy.tolist(), spot_xy.tolist())
+            behind = self.ledger.behind(target_xy, spot_xy)
             if not p.reachable(w, i, spot):
                 self.feedback_message = (
                     f"{leg}: probe point ({spot_xy[0]:.3f}, {spot_xy[1]:.3f}) out of reach"
@@ -137,8 +144,11 @@ class ProbeStep(WalkBehaviour):
                 )
                 self.blackboard.get(bb.PROBES).append(record)
                 return Status.FAILURE  # standing, or lifted clear over the last spot tested
-            # the first spot from where the foot stands; the next ones from over the last
-            yield from p.lift_over(w, i, spot) if k == 0 else p.lift_clear(w, i, spot)
+            # the first spot from where the foot stands; the next ones from the last, held one
+            if k == 0:
+                yield from p.lift_over(w, i, spot)
+            else:
+                yield from p.respot(w, i, spot, touched_z)
             force = p.target_force(w, i, spot_xy)
             profile = yield from p.push(w, i, spot, force)
             verdict = p.decide(self.detector, profile, force, r.desc.motion.probe_min_fraction)
@@ -154,12 +164,12 @@ class ProbeStep(WalkBehaviour):
                 self.ledger.record_probe(leg, target_xy, collapsed=True, force=verdict.max_force)
                 yield from p.lift_clear(w, i, spot)
                 return Status.FAILURE
-            tested.append(verdict.max_force)
-            if k + 1 < len(spots):
-                yield from p.lift_clear(w, i, spot)
+            if behind >= 0.0:  # the lead spot is under no foot's centre: it sets no limit
+                tested.append(verdict.max_force)
+            touched_z = profile.contact_z if profile.contact_z is not None else float(spot[2])
         point = on_ground(target_xy)
         yield from p.stand_on(w, i, point)  # at the support plane's height, like every foot
-        # the foothold is good for what every spot of it was tested to
+        # the foothold is good for what every spot a foot stands on was tested to
         foothold = self.ledger.record_probe(leg, target_xy, collapsed=False, force=min(tested))
         self.ledger.move(leg, foothold.id, target_xy)
         self.count_step()

@@ -217,6 +217,21 @@ def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
     return Status.SUCCESS
 
 
+def respot(w: Walker, index: int, point: np.ndarray, touched_z: float) -> Task:
+    """Move the probing foot on from a spot that held to wait over the next spot of the same
+    foothold: unloaded gently, then at the foot speed to the respot clearance over the higher
+    of `touched_z` (where it last touched the ground) and the next spot's ground. The push
+    then starts its slow descent a few millimetres over the ground the foot has just found,
+    not a whole probe clearance above it (half a second of descent per spot)."""
+    yield from unload(w, index)
+    r = w.robot
+    here = r.feet[index].copy()
+    z = max(touched_z, float(point[2])) + r.desc.motion.respot_clearance
+    path = [here] if here[2] >= z else [here, np.array([here[0], here[1], z])]
+    yield from w.move_foot(index, np.array([*path, [point[0], point[1], z]]))
+    return Status.SUCCESS
+
+
 def probe_record(
     w: Walker,
     leg: str,

@@ -11,7 +11,7 @@ from py_trees.common import Status
 
 from bt_probe.bt.ports import Port
 from bt_probe.walk import blackboard_schema as bb
-from bt_probe.walk.records import ProbeRecord
+from bt_probe.walk.records import ProbeRecord, spot_words
 
 from .base import Task, WalkBehaviour
 
@@ -23,8 +23,7 @@ def _found(which: str, rec: ProbeRecord | None) -> str:
     if rec is None:
         return f"the {which} foothold was not probed"
     if rec.outcome == "collapsed":
-        where = f" {100 * rec.behind_m:.0f} cm behind its point" if rec.behind_m > 0 else ""
-        return f"the {which} foothold collapsed{where}"
+        return f"the {which} foothold collapsed{spot_words(rec.behind_m)}"
     if rec.outcome == "unreachable":
         return f"the {which} probe point ({rec.x:.3f}, {rec.y:.3f}) was out of reach"
     if rec.outcome == "untested":

@@ -55,13 +55,16 @@ class Sample:
     stance: bool
     foot: np.ndarray
     load: float
+    time: float = 0.0
 
 
 def record(leg_index: int, log: list[Sample]):
     def each(t: Ticker) -> None:
         r = t.robot
         i = leg_index
-        log.append(Sample(r.body.xy.copy(), bool(r.stance[i]), r.feet[i].copy(), float(r.loads[i])))
+        log.append(
+            Sample(r.body.xy.copy(), bool(r.stance[i]), r.feet[i].copy(), float(r.loads[i]), r.time)
+        )
 
     return each
 
@@ -319,8 +322,8 @@ def test_probe_step_primary_on_flat(ready_to_probe):
     assert np.linalg.norm(at_lift - target) < np.linalg.norm(centroid - target)
 
 
-def behind_patch(tmp_path, x0: float, x1: float) -> str:
-    """The flat testbed with one styrofoam patch on FR's track from x0 to x1 (m)."""
+def behind_patch(tmp_path, x0: float, x1: float, material: str = "styrofoam") -> str:
+    """The flat testbed with one patch of `material` on FR's track from x0 to x1 (m)."""
     text = resources.resolve("testbeds", "flat").read_text(encoding="utf-8")
     path = tmp_path / "behind.toml"
     path.write_text(
@@ -332,7 +335,7 @@ x = {(x0 + x1) / 2}
 y = -0.30
 size_x = {x1 - x0}
 size_y = 0.16
-material = "styrofoam"
+material = "{material}"
 """,
         encoding="utf-8",
     )
@@ -346,7 +349,7 @@ def region_probe(robot, foothold: str = "primary") -> tuple[Ticker, list[Sample]
     return t, log
 
 
-def test_region_probe_tests_every_follower_spot_then_the_point(ready_to_probe):
+def test_region_probe_tests_every_follower_spot_the_lead_spot_then_the_point(ready_to_probe):
     robot, ledger, _ = ready_to_probe("flat")
     i = robot.index("FR")
     target = ledger.primary_target("FR", robot.feet_xy())
@@ -357,23 +360,88 @@ def test_region_probe_tests_every_follower_spot_then_the_point(ready_to_probe):
     assert_running_then(t, Status.SUCCESS)
     assert_margin_positive_every_tick(t)
     probes = blackboard("probes")
-    # rearmost first: where the back foot, then the middle foot will stand, then the point
-    assert [p.behind_m for p in probes] == [0.04, 0.02, 0.0]
+    # the ground under the front of the foot that will stand on the point, then rearmost
+    # first: where the back foot, then the middle foot will stand, then the point
+    lead = robot.desc.gait.lead_offset
+    assert lead == 0.015
+    assert [p.behind_m for p in probes] == [-lead, 0.04, 0.02, 0.0]
     ftl = robot.desc.gait.ftl_offset
-    for p, rank in zip(probes, (2, 1, 0), strict=True):
+    for p, dx in zip(probes, (lead, -2 * ftl, -ftl, 0.0), strict=True):
         assert p.leg == "FR" and p.foothold == "primary" and p.outcome == "held"
-        assert (p.x, p.y) == pytest.approx((target[0] - ftl * rank, target[1]), abs=1e-4)
-    assert probes[0].t_end < probes[1].t_start and probes[1].t_end < probes[2].t_start
+        assert (p.x, p.y) == pytest.approx((target[0] + dx, target[1]), abs=1e-4)
+    assert all(a.t_end < b.t_start for a, b in itertools.pairwise(probes))
     # the foot never stood between the spots: lifted once, down on the point at the end
     lifted = [k for k, s in enumerate(log) if not s.stance]
     assert lifted == list(range(lifted[0], lifted[-1] + 1))
     assert np.allclose(robot.feet[i], [*target, 0.0], atol=1e-4) and robot.stance[i]
-    # one tested foothold, good for the least force any of its spots was tested to
+    # one tested foothold, good for the least force a spot a foot stands on was tested to
+    # (the lead spot is under no foot's centre)
     assert len(ledger.footholds) == n + 1
     fh = ledger.footholds[-1]
     assert fh.state == "tested" and ledger.on["FR"] == fh.id
-    assert fh.limit == pytest.approx(min(p.features[0] for p in probes), abs=1e-4)
+    stood_on = [p.features[0] for p in probes if p.behind_m >= 0.0]
+    assert fh.limit == pytest.approx(min(stood_on), abs=1e-4)
     assert blackboard("steps") == steps0 + 1
+
+
+def test_region_probe_moves_on_low_between_spots(ready_to_probe):
+    """From a spot that held to the next one the foot rises only the respot clearance over
+    where it last touched, so each push after the first starts a few millimetres up, not a
+    whole probe clearance: the extra spots cost their pushes, not descents."""
+    robot, _, _ = ready_to_probe("flat")
+    m = robot.desc.motion
+    _, log = region_probe(robot)
+    probes = blackboard("probes")
+
+    def rise_over_touch(t0: float, t1: float) -> float:
+        """How high the foot was between t0 and t1 over where it touched at t1 (m)."""
+        between = [s for s in log if t0 < s.time <= t1 + 1e-9]
+        touch = min(between, key=lambda s: abs(s.time - t1)).foot[2]
+        return max(s.foot[2] for s in between) - touch
+
+    rises = [rise_over_touch(a.t_end, b.t_start) for a, b in itertools.pairwise(probes)]
+    assert len(rises) == 3
+    one_sample = m.probe_speed * robot.desc.control_period  # contact is seen a period late
+    assert all(0.0 < rise <= m.respot_clearance + one_sample for rise in rises), rises
+    # the first push comes down from the probe clearance, as the paper's does
+    lift = next(s.time for s in log if not s.stance)
+    assert rise_over_touch(lift, probes[0].t_start) > 2 * m.respot_clearance
+
+
+def test_region_probe_rejects_a_foothold_on_a_patch_edge_by_its_lead_spot(ready_to_probe, tmp_path):
+    """The point lies 1 cm inside the near edge of a peat patch ahead: the sphere foot leans on
+    the wood's corner behind it, which carries most of the push, and the point alone passes as
+    sound (random-7-00177, a fall). The lead spot, a foot's radius further on, is pushed with
+    no corner under the foot: the patch breaks, and the foothold is rejected."""
+    robot, ledger, _ = ready_to_probe("flat")
+    target_x = float(ledger.primary_target("FR", robot.feet_xy())[0])
+    testbed = behind_patch(tmp_path, target_x - 0.01, target_x + 0.15, "peat")
+
+    robot, ledger, _ = ready_to_probe(testbed)
+    t, _ = probe(robot)  # the paper's probe of the point alone
+    assert t.status == Status.SUCCESS and blackboard("probes")[-1].outcome == "held"
+    assert robot.backend.truth().collapses == []
+
+    robot, ledger, _ = ready_to_probe(testbed)
+    n = len(ledger.footholds)
+    t, _ = region_probe(robot)
+    assert_running_then(t, Status.FAILURE)
+    probes = blackboard("probes")
+    lead = -robot.desc.gait.lead_offset
+    assert [(p.behind_m, p.outcome) for p in probes] == [(lead, "collapsed")]  # fail fast
+    assert ledger.footholds[n].state == "collapsed"
+    truth = robot.backend.truth()
+    assert [(e.leg, e.probing) for e in truth.collapses] == [("FR", True)]
+    assert truth.fell is None
+
+
+def test_region_probe_without_a_lead_offset_tests_the_followers_spots_and_the_point(
+    ready_to_probe,
+):
+    robot, ledger, _ = ready_to_probe("flat")
+    ledger.robot = replace(ledger.robot, gait=replace(ledger.robot.gait, lead_offset=0.0))
+    region_probe(robot)
+    assert [p.behind_m for p in blackboard("probes")] == [0.04, 0.02, 0.0]
 
 
 def test_region_probe_takes_the_load_off_slowly_between_spots(ready_to_probe):
@@ -391,12 +459,12 @@ def test_region_probe_takes_the_load_off_slowly_between_spots(ready_to_probe):
     ]
     loaded = [dz for dz, load in rises if load >= m.contact_force]
     free = [dz for dz, load in rises if load < m.contact_force]
-    # two unloads (after the spots 4 and 2 cm behind), each some periods long
-    assert len(loaded) >= 4, rises
+    # three unloads (after the lead spot and the spots 4 and 2 cm behind), each some periods
+    assert len(loaded) >= 6, rises
     assert max(loaded) <= m.unload_speed * period * (1 + 1e-9)
     assert max(free) > 2 * m.unload_speed * period  # unloaded, the foot goes at its own speed
     probes = blackboard("probes")
-    assert [p.outcome for p in probes] == ["held"] * 3
+    assert [p.outcome for p in probes] == ["held"] * 4
 
 
 def test_region_probe_rejects_a_foothold_whose_follower_spot_collapses(ready_to_probe, tmp_path):
@@ -412,7 +480,8 @@ def test_region_probe_rejects_a_foothold_whose_follower_spot_collapses(ready_to_
 
     assert_running_then(t, Status.FAILURE)
     probes = blackboard("probes")
-    assert [(p.behind_m, p.outcome) for p in probes] == [(0.04, "collapsed")]  # fail fast
+    lead = -robot.desc.gait.lead_offset
+    assert [(p.behind_m, p.outcome) for p in probes] == [(lead, "held"), (0.04, "collapsed")]
     fh = ledger.footholds[n]
     assert fh.state == "collapsed" and np.allclose(fh.xy, [target_x, -0.3])
     assert fh.id not in ledger.track[-1]
@@ -437,9 +506,12 @@ def test_a_push_into_the_hole_a_collapse_left_is_a_collapse(ready_to_probe, tmp_
     assert fb.status == Status.SUCCESS
     t, _ = region_probe(robot, foothold="alternative")
     assert t.status == Status.FAILURE
-    first, second = blackboard("probes")
+    lead = -robot.desc.gait.lead_offset
+    # the primary's lead spot lies past the patch; the alternative's, on it
+    ahead, first, second = blackboard("probes")
+    assert (ahead.foothold, ahead.behind_m, ahead.outcome) == ("primary", lead, "held")
     assert (first.foothold, first.behind_m, first.outcome) == ("primary", 0.04, "collapsed")
-    assert (second.foothold, second.behind_m, second.outcome) == ("alternative", 0.04, "collapsed")
+    assert (second.foothold, second.behind_m, second.outcome) == ("alternative", lead, "collapsed")
     assert second.features == [0.0, 0.0, 0.0, 0.0] and second.detector.endswith("+no-ground")
     assert len(robot.backend.truth().collapses) == 1  # the one patch, broken once
 

@@ -58,7 +58,7 @@ def test_the_page_holds_everything_and_loads_nothing(report: Path) -> None:
     # the outcome and its reason at the top, the probe table, the tree drawing
     head = page[page.index("<body>") : page.index('id="cursor-bar"')]
     assert "stopped" in head and "the alternative foothold collapsed" in head
-    assert page.count('<tr data-start="') == 3
+    assert page.count('<tr data-start="') == 2  # one row a probe: each foothold's lead spot
     assert "<svg" in page and 'id="bt-data"' in page
 
 

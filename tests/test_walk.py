@@ -86,22 +86,22 @@ def test_double_collapse_paper_walk_detects_both_collapses(walk):
 
 
 def test_double_collapse_region_walk_detects_both_collapses(walk):
-    """Each patch's near edge lies exactly under the region-aware walk's rearmost spot. The
-    sphere foot there leans on the panel's corner as well: on the first patch the push holds
-    and the middle spot breaks the patch; on the second the push's share breaks the patch
-    while the corner holds the foot, and the force dips as the foot is still driven down,
-    which the give-way rule calls a collapse. Both footholds are rejected; the walk stops."""
+    """Each patch's near edge lies exactly under the region-aware walk's rearmost spot, where
+    the sphere foot would lean on the panel's corner as well and share the push with it. The
+    lead spot is pushed first, 5.5 cm further on and wholly on the patch: each patch breaks
+    under a push of its own, which the SVM reads as a collapse without the give-way rule.
+    Both footholds are rejected at their first push; the walk stops."""
     result, record = walk("double-collapse", tree="probe_walk")
     assert result["outcome"] == "stopped", record["reason"]
     assert result["alerts"] == []
     probes = record["probes"]
     assert [(p["foothold"], p["behind_m"], p["outcome"]) for p in probes] == [
-        ("primary", 0.04, "held"),
-        ("primary", 0.02, "collapsed"),
-        ("alternative", 0.04, "collapsed"),
+        ("primary", -0.015, "collapsed"),
+        ("alternative", -0.015, "collapsed"),
     ]
-    assert probes[2]["detector"].endswith("+give-way")
+    assert [p["detector"] for p in probes] == ["svm", "svm"]
     assert result["collapses_encountered"] == result["collapses_detected"] == 2
+    assert "1.5 cm ahead of its point" in record["reason"]
 
 
 def test_flat_crosses_without_a_collapse(walk):

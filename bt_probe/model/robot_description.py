@@ -129,6 +129,9 @@ class GaitSpec:
     foothold_radius: float
     swing_height: float
     probe_legs: tuple[str, ...]
+    #: how far ahead of a foothold's point a region-aware probe also pushes (m): the foot's
+    #: radius, so that a patch whose edge lies under the front of the foot is pushed on fully
+    lead_offset: float = 0.015
 
     def sequence(self, direction: str) -> tuple[str, ...]:
         """The stepping sequence for "forward" or "backward"."""
@@ -170,6 +173,7 @@ class MotionSpec:
     load_levelling_gain: float = 0.0
     load_levelling_limit: float = 0.01
     unload_speed: float = 0.05
+    respot_clearance: float = 0.003
 
 
 @dataclass(frozen=True)
@@ -441,6 +445,7 @@ def _parse_gait(t: Table, legs: tuple[LegSpec, ...]) -> GaitSpec:
         foothold_radius=t.number("foothold_radius", positive=True),
         swing_height=t.number("swing_height", positive=True),
         probe_legs=probe_legs,
+        lead_offset=t.number("lead_offset", 0.015, min=0.0),
     )
     t.reject_unknown()
     return gait
@@ -468,6 +473,7 @@ def _parse_motion(t: Table) -> MotionSpec:
         load_levelling_gain=t.number("load_levelling_gain", 0.0, min=0.0, max=1.0),
         load_levelling_limit=t.number("load_levelling_limit", 0.01, min=0.0, max=0.05),
         unload_speed=t.number("unload_speed", 0.05, positive=True),
+        respot_clearance=t.number("respot_clearance", 0.003, positive=True, max=0.05),
     )
     t.reject_unknown()
     return motion

@@ -116,6 +116,17 @@ class FootholdLedger:
         offset = self.robot.gait.ftl_offset
         return [np.asarray(xy, float) - offset * rank * self.heading for rank in reversed(ranks)]
 
+    def lead_spots(self, xy: np.ndarray) -> list[np.ndarray]:
+        """The spot the gait's lead offset ahead of a foothold at `xy` (world), if that offset
+        is not zero: under the front of the foot that will stand on `xy`, whose sphere leans
+        on the ground there when `xy` lies just inside a patch's edge."""
+        lead = self.robot.gait.lead_offset
+        return [np.asarray(xy, float) + lead * self.heading] if lead > 0.0 else []
+
+    def behind(self, xy: np.ndarray, spot: np.ndarray) -> float:
+        """How far `spot` lies behind the foothold point `xy` along the heading (m; < 0: ahead)."""
+        return float(self.heading @ (np.asarray(xy, float) - np.asarray(spot, float)))
+
     def record_probe(self, leg: str, xy: np.ndarray, collapsed: bool, force: float) -> Foothold:
         """Enter a probed foothold; a sound one joins the leg's track with its force limit."""
         side = self._roles[leg].side

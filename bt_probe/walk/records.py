@@ -19,6 +19,15 @@ ProbeOutcome = Literal["held", "collapsed", "unreachable", "untested"]
 FootholdState = Literal["start", "tested", "collapsed", "untested"]
 
 
+def spot_words(behind_m: float, point: str = "its point") -> str:
+    """Where a spot lies from its foothold's point, in words: "" for the point itself,
+    " 4 cm behind its point", " 1.5 cm ahead of its point"."""
+    if behind_m == 0.0:
+        return ""
+    cm = f"{100 * abs(behind_m):.1f}".removesuffix(".0")
+    return f" {cm} cm {'behind' if behind_m > 0 else 'ahead of'} {point}"
+
+
 @dataclass(frozen=True)
 class ProbeRecord:
     """One probe: where and when, how hard, what the detector saw and decided.
@@ -45,7 +54,8 @@ class ProbeRecord:
     #: `bt_probe.walk.force_model.load_bound`: what a CoM distance allows this probe at best
     farthest_support_m: float
     #: how far behind its foothold's point this spot is (m): 0 for the point itself; a
-    #: region-aware probe also tests the spots the follower feet will stand on
+    #: region-aware probe also tests the spots the follower feet will stand on, and the lead
+    #: spot ahead of the point (< 0)
     behind_m: float = 0.0
 
     def to_json(self) -> dict[str, Any]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from bt_probe.run.report.run_view import RunView
+from bt_probe.walk.records import spot_words
 
 #: Fill colours by material; others get FALLBACK_COLOUR.
 MATERIAL_COLOURS = {
@@ -208,7 +209,7 @@ def _foothold_text(f: dict[str, Any]) -> str:
 
 def _probe_text(p: dict[str, Any]) -> str:
     behind = p.get("behind_m") or 0.0
-    spot = f", {100 * behind:.0f} cm behind P" if behind else ""
+    spot = f",{spot_words(behind, 'P')}" if behind else ""
     prob = "" if p.get("probability") is None else f", p(collapse) {p['probability']:.3f}"
     return (
         f"{p['leg']} {p['foothold']}{spot}: {p['outcome']} at {p['features'][0]:.1f} N"

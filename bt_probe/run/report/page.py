@@ -167,7 +167,7 @@ def _probe_table(run: RunView) -> str:
         rows.append(
             f'<tr data-start="{p["t_start"]}" data-end="{p["t_end"]}"><td>{i}</td>'
             f"<td class=l>{e(p['leg'])}</td><td class=l>{e(p['foothold'])}</td>"
-            f"<td>{100 * (p.get('behind_m') or 0.0):.0f}</td><td>{p['x']:.3f}</td>"
+            f"<td>{100 * (p.get('behind_m') or 0.0):.1f}</td><td>{p['x']:.3f}</td>"
             f"<td>{p['y']:.3f}</td><td>{p['t_start']:.2f}</td><td>{p['target_force_n']:.1f}</td>"
             f"<td>{f[0]:.1f}</td><td>{1000 * f[1]:.1f}</td><td>{1000 * f[2]:.1f}</td>"
             f"<td>{f[3]:.1f}</td><td class=l style='color:{colour}'><b>{e(p['outcome'])}</b></td>"
