@@ -42,14 +42,13 @@ def test_python_api_example_runs_as_written(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("ProbeWalk from probe_walk.xml; ")
-    # region-aware: the back foot's spot held, the middle foot's broke; then the alternative's
-    # back spot broke (across the patch's edge: caught by the wood, the give-way rule's case)
-    assert [line.split()[:5] for line in lines[1:4]] == [
-        ["FR", "primary", "4", "cm", "behind"],
-        ["FR", "primary", "2", "cm", "behind"],
-        ["FR", "alternative", "4", "cm", "behind"],
+    # region-aware: each foothold's lead spot, 1.5 cm ahead of its point, broke its patch
+    assert [line.split()[:5] for line in lines[1:3]] == [
+        ["FR", "primary", "-1.5", "cm", "behind"],
+        ["FR", "alternative", "-1.5", "cm", "behind"],
     ]
-    assert [line.split()[5] for line in lines[1:4]] == ["held", "collapsed", "collapsed"]
+    assert [line.split()[5] for line in lines[1:3]] == ["collapsed", "collapsed"]
+    assert lines[3].startswith("footholds:")
     written = Path(lines[-1].removeprefix("written to "))
     assert sorted(p.name for p in written.iterdir()) == [
         "record.json", "result.json", "series.npz", "ticks.json"

@@ -15,9 +15,9 @@ print(f"{tree.main_id} from {tree.files[0].name}; {len(bt_probe.default_registry
 walk = bt_probe.run_walk("probe_walk", testbed="double-collapse", seed=3)
 assert walk.outcome == "stopped", walk.record["reason"]
 assert walk.result.collapses_detected == walk.result.collapses_encountered == 2
-for probe in walk.probes:  # each spot of a foothold a foot would stand on, rearmost first
+for probe in walk.probes:  # each spot of a foothold, in the order pushed (behind_m < 0: ahead)
     force = probe.features[0] if probe.features else 0.0
-    spot = f"{100 * probe.behind_m:.0f} cm behind"
+    spot = f"{100 * probe.behind_m:+5.1f} cm behind"
     print(f"{probe.leg} {probe.foothold:11} {spot} {probe.outcome:9} max force {force:5.1f} N")
 states = [f.state for f in walk.footholds]
 print("footholds:", {s: states.count(s) for s in sorted(set(states))})
