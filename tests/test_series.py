@@ -64,7 +64,9 @@ def test_node_path_is_a_running_node_of_that_tick(walked: Path) -> None:
     paths = series["paths"]
     assert paths[0] == ""
     seen = set()
-    for k in range(0, len(statuses), 7):
+    assert "R" not in statuses[-1]  # the last tick ends the walk: the path names the node it
+    assert str(paths[series["node"][-1]]) == "walk/crossed?"  # ended in, nothing runs
+    for k in range(0, len(statuses) - 1, 7):
         path = str(paths[series["node"][k]])
         if not path:
             continue
