@@ -45,10 +45,11 @@ demo: venv sysdeps
 
 # The suite runs twice, on both ends of the py_trees range pyproject.toml declares: in .venv
 # on the newest release, then in test-pytrees-low's environment on the oldest.
-# --verbosity=0 (over pyproject's -q) shows pytest's header, which names the py_trees run.
+# --verbosity=0 (over pyproject's -q) shows pytest's header, which names the py_trees run;
+# --durations lists the slowest tests, to keep the suite within its time.
 test: venv sysdeps browser lint-imports typecheck
 	$(VENV)/bin/ruff check .
-	BT_PROBE_REQUIRE_BROWSER=1 $(PY) -m pytest --verbosity=0
+	BT_PROBE_REQUIRE_BROWSER=1 $(PY) -m pytest --verbosity=0 --durations=15
 	@$(MAKE) --no-print-directory test-pytrees-low
 
 # The second environment: the oldest py_trees bt_probe supports (PY_TREES_LOW, the oldest that
@@ -83,7 +84,7 @@ $(PY_TREES_LOW_VENV)/.installed-stamp: pyproject.toml $(STAMP)
 
 test-pytrees-low: $(PY_TREES_LOW_VENV)/.installed-stamp sysdeps
 	NUMBA_CACHE_DIR=$(CURDIR)/$(PY_TREES_LOW_VENV)/numba-cache $(PY_TREES_LOW_VENV)/bin/python \
-	  -m pytest --verbosity=0 $(foreach t,$(PY_TREES_LOW_SKIP),$(if $(findstring ::,$(t)),--deselect,--ignore)=$(t))
+	  -m pytest --verbosity=0 --durations=15 $(foreach t,$(PY_TREES_LOW_SKIP),$(if $(findstring ::,$(t)),--deselect,--ignore)=$(t))
 
 # The package laid out as a wheel installs it (behaviours/ and backends/ inside bt_probe/),
 # for the tools that read the files rather than import them: import-linter and mypy.
