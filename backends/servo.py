@@ -72,7 +72,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -132,6 +132,9 @@ SETTLE_LIMIT_S = 0.3
 #: Longest gap (s) between packets every servo hears while a fault is looked into, so the
 #: bus watchdog keeps torque on until the hold (at most half the watchdog).
 KEEPALIVE_S = 0.04
+#: Bring-up sends each configuration packet up to this many times while it goes unanswered:
+#: the writes are idempotent, and one status lost on a busy bus is not a broken servo.
+CONFIGURE_TRIES = 3
 
 
 class ServoBackend:
@@ -418,25 +421,38 @@ class ServoBackend:
             problem = self.bus.write_item(sid, "status_return_level", STATUS_RETURN_ALL)
             if problem not in (None, "no answer"):
                 raise self._fault(j, f"setting Status Return Level: {problem}")
-            self._must(j, "torque off", self.bus.write_item(sid, "torque_enable", 0))
+            bus = self.bus
+            self._must(j, "torque off", bus.write_item, sid, "torque_enable", 0)
             self._ensure(j, "return_delay_time", 0)
             self._ensure(j, "operating_mode", POSITION_MODE)
-            address = ct.INDIRECT_ADDRESS_BASE
-            self._must(j, "indirect addresses", self.bus.write(sid, address, indirect))
-            address = ct.BY_NAME["profile_acceleration"].address
-            self._must(j, "profile", self.bus.write(sid, address, profile))
-            self._must(j, "bus watchdog", self.bus.write_item(sid, "bus_watchdog", 0))
+            self._must(j, "indirect addresses", bus.write, sid, ct.INDIRECT_ADDRESS_BASE, indirect)
+            at = ct.BY_NAME["profile_acceleration"].address
+            self._must(j, "profile", bus.write, sid, at, profile)
+            self._must(j, "bus watchdog", bus.write_item, sid, "bus_watchdog", 0)
         self.bus.return_delay = 0.0
 
     def _ensure(self, j: ServoJoint, name: str, value: int) -> None:
         """Write an (EEPROM) item only where it differs, sparing the EEPROM."""
-        now, _, problem = self.bus.read_item(j.servo_id, name)
+        sid = j.servo_id
+        now, _, problem = self.bus.read_item(sid, name)
+        for _ in range(CONFIGURE_TRIES - 1):
+            if problem != "no answer":
+                break
+            now, _, problem = self.bus.read_item(sid, name)
         if problem is not None:
             raise self._fault(j, f"reading {name}: {problem}")
         if now != value:
-            self._must(j, name, self.bus.write_item(j.servo_id, name, value))
+            self._must(j, name, self.bus.write_item, sid, name, value)
 
-    def _must(self, j: ServoJoint, what: str, problem: str | None) -> None:
+    def _must(self, j: ServoJoint, what: str, send: Callable[..., str | None], *args: Any) -> None:
+        """`send(*args)`, one bring-up packet, again while it goes unanswered
+        (CONFIGURE_TRIES in all); a fault naming the servo if it still fails."""
+        problem = send(*args)
+        for _ in range(CONFIGURE_TRIES - 1):
+            if problem != "no answer":
+                break
+            log.info("servo %d: %s unanswered; sending it again", j.servo_id, what)
+            problem = send(*args)
         if problem is not None:
             raise self._fault(j, f"{what}: {problem}")
 
@@ -450,8 +466,9 @@ class ServoBackend:
         present = {sid: r.position for sid, r in self._readings.items()}
         self._goals = dict(present)
         for j in self.joints:
-            problem = self.bus.write_item(j.servo_id, "goal_position", present[j.servo_id])
-            self._must(j, "goal := present position", problem)
+            sid = j.servo_id
+            self._must(j, "goal := present position", self.bus.write_item, sid, "goal_position",
+                       present[sid])  # fmt: skip
         self._torque_sent = True
         for j in self.joints:
             problem = self.bus.write_item(j.servo_id, "torque_enable", 1)

@@ -412,6 +412,35 @@ def test_ctrl_c_stops_safely_and_keeps_the_record(stop: type[BaseException], rea
 # ------------------------------------------------------------------ the command line
 
 
+def test_a_bring_up_packet_that_goes_unanswered_is_sent_again():
+    """Bring-up writes are idempotent: one lost status on a busy bus is sent again, up to
+    CONFIGURE_TRIES in all, and only then a fault that names the servo; any other problem is
+    a fault at once. (The bus itself is the test's: no emulator drops one status on cue.)"""
+    from bt_probe.backends.servo import CONFIGURE_TRIES
+    from bt_probe.backends.servo_joint import servo_joints
+    from bt_probe.model.robot_description import load_robot
+
+    backend = ServoBackend("/dev/unused")  # the port is opened by start(), not here
+    joint = servo_joints(load_robot("hexapod"))[0]
+    for answers, sends, fault in [
+        (["no answer", None], 2, None),
+        (["no answer"] * CONFIGURE_TRIES, CONFIGURE_TRIES, "torque off: no answer"),
+        (["result fail"], 1, "torque off: result fail"),
+    ]:
+        replies, sent = iter(answers), []
+
+        def send(*args: Any, replies=replies, sent=sent) -> str | None:
+            sent.append(args)
+            return next(replies)
+
+        if fault is None:
+            backend._must(joint, "torque off", send, joint.servo_id, "torque_enable", 0)
+        else:
+            with pytest.raises(BackendFault, match=f"servo {joint.servo_id} .*{fault}"):
+                backend._must(joint, "torque off", send, joint.servo_id, "torque_enable", 0)
+        assert sent == [(joint.servo_id, "torque_enable", 0)] * sends
+
+
 def test_cli_servo_needs_a_port_and_an_openable_one(capsys, tmp_path):
     assert cli.main(["run", "--backend", "servo", "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
