@@ -130,6 +130,8 @@ class ProbeStep(WalkBehaviour):
             self.feedback_message = f"{leg}: the other legs cannot hold the robot"
             return Status.FAILURE
         spots = self.spots(leg, target_xy)
+        probes = self.blackboard.get(bb.PROBES)
+        test = len(probes)  # this foothold test's number: the index of its first push
         tested: list[float] = []
         touched_z = 0.0  # where the foot last touched the ground (m, world)
         for k, spot_xy in enumerate(spots):
@@ -140,9 +142,9 @@ class ProbeStep(WalkBehaviour):
                     f"{leg}: probe point ({spot_xy[0]:.3f}, {spot_xy[1]:.3f}) out of reach"
                 )
                 record = p.probe_record(
-                    w, leg, which, spot_xy, 0.0, outcome="unreachable", behind=behind
+                    w, leg, which, spot_xy, 0.0, outcome="unreachable", behind=behind, test=test
                 )
-                self.blackboard.get(bb.PROBES).append(record)
+                probes.append(record)
                 return Status.FAILURE  # standing, or lifted clear over the last spot tested
             # the first spot from where the foot stands; the next ones from the last, held one
             if k == 0:
@@ -152,8 +154,10 @@ class ProbeStep(WalkBehaviour):
             force = p.target_force(w, i, spot_xy)
             profile = yield from p.push(w, i, spot, force)
             verdict = p.decide(self.detector, profile, force, r.desc.motion.probe_min_fraction)
-            record = p.probe_record(w, leg, which, spot_xy, force, verdict, profile, behind=behind)
-            self.blackboard.get(bb.PROBES).append(record)
+            record = p.probe_record(
+                w, leg, which, spot_xy, force, verdict, profile, behind=behind, test=test
+            )
+            probes.append(record)
             if not verdict.held:
                 if verdict.outcome == "untested":
                     self.feedback_message = (

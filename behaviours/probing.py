@@ -210,10 +210,40 @@ def unload(w: Walker, index: int) -> Task:
 
 
 def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
-    """Lift the probing foot back up over `point`, off a foothold that did not hold or on to
-    the next spot of a foothold: unloaded gently first, then at the foot speed."""
+    """Lift the probing foot back up over `point`, off a foothold that did not hold: a foot
+    down in a hole first gives way sideways (`yield_sideways`), then it is unloaded gently,
+    then it rises straight up at the foot speed and moves over."""
+    r = w.robot
+    if r.feet[index, 2] < point[2]:
+        yield from yield_sideways(w, index)
     yield from unload(w, index)
-    yield from w.move_foot(index, np.array([w.robot.feet[index].copy(), above(w, point)]))
+    here, over = r.feet[index].copy(), above(w, point)
+    up = np.array([here[0], here[1], max(here[2], over[2])])  # straight up, off any wall
+    yield from w.move_foot(index, np.array([here, up, over]))
+    return Status.SUCCESS
+
+
+#: A foot further than this (m) across from where it is commanded is being pushed sideways.
+SIDEWAYS_DEFLECTION = 1e-3
+#: ... and is then moved this much further (m) the way it is pushed before it is lifted.
+SIDEWAYS_BACK_OFF = 5e-3
+
+
+def yield_sideways(w: Walker, index: int) -> Task:
+    """Let a foot down in a hole give way to whatever pushes it sideways (the leg pressed on the
+    hole's wall, seen on PyBullet: 18 N on the shank), before it is lifted: dragged up the wall,
+    the leg pulls the body's corner down and overloads the feet beside it. The foot's measured
+    position tells: the leg bends away from the wall, so the foot is commanded to where it is
+    and a few millimetres further. No move where the foot stands where commanded."""
+    r = w.robot
+    here = r.feet[index].copy()
+    off = r.feet_measured[index, :2] - here[:2]
+    gap = float(np.linalg.norm(off))
+    if gap <= SIDEWAYS_DEFLECTION:
+        return Status.SUCCESS
+    to = here.copy()
+    to[:2] += off * (1.0 + SIDEWAYS_BACK_OFF / gap)
+    yield from w.move_foot(index, np.array([here, to]), r.desc.motion.unload_speed)
     return Status.SUCCESS
 
 
@@ -242,10 +272,12 @@ def probe_record(
     profile: ProbeProfile | None = None,
     outcome: ProbeOutcome | None = None,
     behind: float = 0.0,
+    test: int | None = None,
 ) -> ProbeRecord:
     """The run's record of one probe of `xy` to `force`, ending now: from the push's first
     contact (`profile`) or now, the verdict's outcome unless `outcome` says otherwise
-    (`verdict` None: nothing was pushed, e.g. "unreachable")."""
+    (`verdict` None: nothing was pushed, e.g. "unreachable"); `test` numbers the foothold
+    test it is part of (`ProbeRecord.test`)."""
     r = w.robot
     others = r.feet[w.support(exclude=[r.index(leg)]), :2]
     farthest = float(np.linalg.norm(others - xy, axis=1).max()) if len(others) else 0.0
@@ -267,4 +299,5 @@ def probe_record(
         com_to_probe_m=round(float(np.linalg.norm(r.body.xy - xy)), 4),
         farthest_support_m=round(farthest, 4),
         behind_m=round(behind, 4),
+        test=test,
     )

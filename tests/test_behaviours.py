@@ -23,6 +23,8 @@ from bt_probe.behaviours import (
 from bt_probe.bt.loader import load_tree
 from bt_probe.bt.ports import PortError
 from bt_probe.files import resources
+from bt_probe.robot.facade import Robot
+from bt_probe.run.runner import detected_at_push, detected_by_test
 from bt_probe.testing import (
     Ticker,
     blackboard,
@@ -433,6 +435,91 @@ def test_region_probe_rejects_a_foothold_on_a_patch_edge_by_its_lead_spot(ready_
     truth = robot.backend.truth()
     assert [(e.leg, e.probing) for e in truth.collapses] == [("FR", True)]
     assert truth.fell is None
+
+
+def lifted_out_of_a_hole(ready_to_probe, tmp_path, push: np.ndarray) -> tuple[Robot, list[Sample]]:
+    """FR's lead spot breaks a foam patch and the foot is lifted out of the hole; while the
+    foot is below the surface its sensed position sits `push` (m, xy) off its command, as a
+    leg pressed on the hole's wall bends. The robot, and its FR foot tick by tick from the
+    push's end."""
+    robot, ledger, _ = ready_to_probe("flat")
+    target_x = float(ledger.primary_target("FR", robot.feet_xy())[0])
+    robot, _, _ = ready_to_probe(behind_patch(tmp_path, target_x - 0.06, target_x + 0.05))
+    i, sense = robot.index("FR"), robot.sense
+
+    def bent(*args, **kwargs):
+        s = sense(*args, **kwargs)
+        if robot.feet[i, 2] < 0.0:
+            robot.feet_measured[i, :2] = robot.feet[i, :2] + push
+        return s
+
+    robot.sense = bent
+    t, log = region_probe(robot)
+    assert t.status == Status.FAILURE
+    assert [p.outcome for p in blackboard("probes")] == ["collapsed"]
+    end = blackboard("probes")[0].t_end
+    return robot, [s for s in log if s.time >= end - 1e-9]
+
+
+def test_a_foot_pushed_sideways_in_a_hole_gives_way_before_it_is_lifted(ready_to_probe, tmp_path):
+    """PyBullet experiment A runs 7 and 14: the shank pressed on the hole's far wall (18 N),
+    and lifted straight up it dragged the body's corner down, 62 N on ML over its 49 N limit.
+    Now the foot first goes to where the wall has bent it, and 5 mm further, at the unload
+    speed, and only then rises."""
+    push = np.array([-0.003, 0.002])
+    robot, log = lifted_out_of_a_hole(ready_to_probe, tmp_path, push)
+    m = robot.desc.motion
+    step = m.unload_speed * robot.desc.control_period  # m in one period
+    start = log[0].foot
+    away = [s for s in log if s.foot[2] <= start[2] + 1e-9]  # before the foot rises at all
+    moved = away[-1].foot[:2] - start[:2]
+    gap = float(np.linalg.norm(push))
+    np.testing.assert_allclose(moved, push * (1 + 0.005 / gap), atol=1e-9)
+    steps = [np.linalg.norm(b.foot[:2] - a.foot[:2]) for a, b in itertools.pairwise(away)]
+    assert max(steps) <= step * (1 + 1e-9)
+    # then straight up out of the hole, to the probe clearance, before it moves over
+    top = m.probe_clearance - 1e-9
+    rising = [s for s in log if start[2] + 1e-9 < s.foot[2] < top]
+    assert rising and all(np.allclose(s.foot[:2], away[-1].foot[:2]) for s in rising)
+
+
+def test_a_foot_in_a_hole_where_commanded_goes_straight_up(ready_to_probe, tmp_path):
+    """No sideways push (the kinematic robot's foot is where it is commanded): no side move."""
+    _, log = lifted_out_of_a_hole(ready_to_probe, tmp_path, np.zeros(2))
+    below = [s for s in log if s.foot[2] < 0.0]
+    assert below and all(np.allclose(s.foot[:2], log[0].foot[:2]) for s in below)
+
+
+def test_a_break_under_a_pushs_rim_counts_as_detected_by_its_foothold_test(
+    ready_to_probe, tmp_path
+):
+    """PyBullet Exp. B region I, k = 26.3 cm: the lead spot's centre stands just past a 5 cm
+    balsa strip's far edge. Its rim breaks the strip while the wood carries the push, which
+    reads held; the spot 2 cm behind the point then comes down in the hole, and the foothold
+    is rejected. The collapse counts as detected by the foothold test (no foot stands on
+    it), not by the push that broke it, and the record says which push belongs to which test."""
+    robot, ledger, _ = ready_to_probe("flat")
+    target_x = float(ledger.primary_target("FR", robot.feet_xy())[0])
+    far = target_x + robot.desc.gait.lead_offset - 0.006  # the lead spot 6 mm past the strip
+    robot, ledger, _ = ready_to_probe(behind_patch(tmp_path, far - 0.05, far, "balsa"))
+    first = len(blackboard("probes"))
+    t, _ = region_probe(robot)
+    assert t.status == Status.FAILURE
+    probes = blackboard("probes")[first:]
+    lead = -robot.desc.gait.lead_offset
+    assert [(p.behind_m, p.outcome) for p in probes] == [
+        (lead, "held"),
+        (0.04, "held"),
+        (0.02, "collapsed"),
+    ]
+    assert {p.test for p in probes} == {first}
+    (event,) = robot.backend.truth().collapses
+    assert probes[0].spans(event.time) and event.leg == "FR"
+    assert not detected_at_push(event, probes)
+    assert detected_by_test(event, probes)
+    # pushes without test numbers (records written before) are each a test of their own
+    unnumbered = [replace(p, test=None) for p in probes]
+    assert not detected_by_test(event, unnumbered)
 
 
 def test_region_probe_without_a_lead_offset_tests_the_followers_spots_and_the_point(

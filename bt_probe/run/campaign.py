@@ -32,7 +32,7 @@ from bt_probe.run.report.per_run import (
     write_reports,
     write_run_report,
 )
-from bt_probe.run.result import run_files, write_run
+from bt_probe.run.result import collapses_detected_at_push, run_files, write_run
 from bt_probe.run.terrains import Terrain, TerrainParameters, terrain_set
 
 RUNS = "runs"
@@ -342,6 +342,10 @@ def _explain(
     return explain_fall(result, record, _testbed_of(task, load_materials)).to_json()
 
 
+def _count(n: int | None) -> str:
+    return "–" if n is None else str(n)
+
+
 def _per_minute(walks: int, wall_s: float) -> float | None:
     return round(60.0 * walks / wall_s, 2) if walks and wall_s > 0 else None
 
@@ -358,6 +362,7 @@ def _row(task: dict[str, Any], result: dict[str, Any], record: dict[str, Any]) -
         "probes": result["probes"],
         "collapses_encountered": result["collapses_encountered"],
         "collapses_detected": result["collapses_detected"],
+        "collapses_detected_at_push": collapses_detected_at_push(record),
         "alerts": len(result["alerts"]),
         "min_margin_m": result["min_stability_margin_m"],
         "mean_margin_m": result["mean_stability_margin_m"],
@@ -371,6 +376,9 @@ def _aggregate(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
     outcomes = Counter(r["outcome"] for r in rows)
     met = sum(r["collapses_encountered"] or 0 for r in rows)
     found = sum(r["collapses_detected"] or 0 for r in rows)
+    at_push = [
+        r.get("collapses_detected_at_push") for r in rows if r["collapses_encountered"] is not None
+    ]
     mins = [r["min_margin_m"] for r in rows if r["min_margin_m"] is not None]
     means = [r["mean_margin_m"] for r in rows if r["mean_margin_m"] is not None]
     return {
@@ -378,6 +386,8 @@ def _aggregate(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
         "outcomes": dict(sorted(outcomes.items())),
         "collapses_encountered": met,
         "collapses_detected": found,
+        # None when some record predates the count (`result.collapses_detected_at_push`)
+        "collapses_detected_at_push": None if None in at_push else sum(at_push),
         "alerts": sum(r["alerts"] for r in rows),
         "mean_stability_margin_m": round(statistics.fmean(means), 4) if means else None,
         "min_stability_margin_m": round(min(mins), 4) if mins else None,
@@ -397,15 +407,16 @@ def _markdown(s: dict[str, Any]) -> list[str]:
         + _sessions_line(s),
         "",
         "| backend | runs | crossed | stopped | fell | timeout | fault | collapses detected / "
-        "met | alerts | mean margin | min margin |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "met | of them at the push | alerts | mean margin | min margin |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for backend, a in s["by_backend"].items():
         o = a["outcomes"]
         md.append(
             f"| {backend} | {a['runs']} | {o.get('crossed', 0)} | {o.get('stopped', 0)} | "
             f"{o.get('fell', 0)} | {o.get('timeout', 0)} | {o.get('fault', 0)} | "
-            f"{a['collapses_detected']} / {a['collapses_encountered']} | {a['alerts']} | "
+            f"{a['collapses_detected']} / {a['collapses_encountered']} | "
+            f"{_count(a['collapses_detected_at_push'])} | {a['alerts']} | "
             f"{_cm(a['mean_stability_margin_m'])} | {_cm(a['min_stability_margin_m'])} |"
         )
     md += ["", f"## Falls ({len(s['falls'])})", ""]

@@ -36,6 +36,9 @@ class RunResult:
     steps: int
     probes: int
     collapses_encountered: int | None
+    #: true collapses whose foothold test rejected the foothold for a collapse (the push that
+    #: broke one, or a later spot of the same test, said collapsed); how, in record.json's
+    #: collapses ("detected": "push" | "test" | null)
     collapses_detected: int | None
     min_stability_margin_m: float | None
     mean_stability_margin_m: float | None
@@ -55,6 +58,15 @@ class RunResult:
         """The result a `to_dict` (or a result.json) holds."""
         fields = {**data, "alerts": [Alert(**a) for a in data.get("alerts", [])]}
         return cls(**fields)
+
+
+def collapses_detected_at_push(record: dict[str, Any]) -> int | None:
+    """Of a record's collapses, how many the very push that broke them said collapsed (None:
+    no ground truth, or a record written before detections were told apart)."""
+    events = record.get("collapses")
+    if events is None or any("detected" not in e for e in events):
+        return None
+    return sum(1 for e in events if e["detected"] == "push")
 
 
 def read_run_file(path: Path) -> Any:

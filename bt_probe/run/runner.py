@@ -330,10 +330,11 @@ def run(
     probes: list[ProbeRecord] = py_trees.blackboard.Blackboard.get(bb.PROBES)
     truth = ground_truth(walk.backend)
     encountered = detected = None
+    collapses: list[dict[str, Any]] | None = None
     if truth is not None:
-        events = truth.collapses
-        encountered = len(events)
-        detected = sum(1 for e in events if _detected(e, probes))
+        collapses = [{**e.__dict__, "detected": detection(e, probes)} for e in truth.collapses]
+        encountered = len(collapses)
+        detected = sum(1 for c in collapses if c["detected"] is not None)
     result = RunResult(
         outcome=outcome,
         distance_m=round(ledger.along(robot.body.xy) - start_along, 4),
@@ -360,7 +361,7 @@ def run(
         "stance": ledger.stance,
         "probes": [p.to_json() for p in probes],
         "footholds": [f.to_json() for f in ledger.summary()],
-        "collapses": [e.__dict__ for e in truth.collapses] if truth else None,
+        "collapses": collapses,
         "final_stability_margin_m": _r(margins[-1]) if margins else None,
         "detectors": _detectors(nodes),
         "backend_fault": backend_fault,
@@ -473,9 +474,35 @@ def _end_stance(walk: Walk, truth: Truth | None) -> list[dict[str, Any]]:
     ]
 
 
-def _detected(event: Any, probes: list[ProbeRecord]) -> bool:
-    """A true collapse counts as detected when a probe by that leg spanning it said so."""
+def detection(event: Any, probes: list[ProbeRecord]) -> str | None:
+    """How a true collapse was detected: "push" (the push that broke it said so), "test" (a
+    later push of the same foothold test did), or None (not at all)."""
+    if detected_at_push(event, probes):
+        return "push"
+    return "test" if detected_by_test(event, probes) else None
+
+
+def detected_at_push(event: Any, probes: list[ProbeRecord]) -> bool:
+    """Whether the push by that leg during which a true collapse happened said collapsed."""
     return any(p.leg == event.leg and p.collapsed and p.spans(event.time) for p in probes)
+
+
+def detected_by_test(event: Any, probes: list[ProbeRecord]) -> bool:
+    """Whether the foothold test that broke a true collapse rejected its foothold for a
+    collapse: the push during which it happened said so, or a later push of the same test
+    did (e.g. the next spot came down in the hole a push's rim had broken, while the rest of
+    that foot stood on the wood). Either way no foot stands on it. Pushes without a test
+    number (`ProbeRecord.test` None) are each a test of their own."""
+    for k, p in enumerate(probes):
+        if p.leg != event.leg or not p.spans(event.time):
+            continue
+        if p.collapsed:
+            return True
+        if p.test is not None:
+            later = probes[k + 1 :]
+            if any(q.test == p.test and q.collapsed for q in later):
+                return True
+    return False
 
 
 def _detectors(nodes: list[Any]) -> list[dict]:
@@ -531,8 +558,10 @@ def summary_line(result: RunResult, record: dict, path: Path | None = None) -> s
         f"{result.probes} probes",
     ]
     if result.collapses_encountered is not None:
+        by_test = sum(1 for c in record.get("collapses") or [] if c.get("detected") == "test")
+        later = f" ({by_test} by a later spot of the same foothold)" if by_test else ""
         parts.append(
-            f"collapses detected {result.collapses_detected}/{result.collapses_encountered}"
+            f"collapses detected {result.collapses_detected}/{result.collapses_encountered}" + later
         )
     if result.mean_stability_margin_m is not None:
         parts.append(

@@ -57,6 +57,10 @@ class ProbeRecord:
     #: region-aware probe also tests the spots the follower feet will stand on, and the lead
     #: spot ahead of the point (< 0)
     behind_m: float = 0.0
+    #: which foothold test this push belongs to: the index, in the walk's probes, of that
+    #: test's first push (a region-aware test pushes several spots of one foothold, and one
+    #: that fails rejects them all); None in records written before tests were numbered
+    test: int | None = None
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)

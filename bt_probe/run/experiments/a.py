@@ -22,6 +22,8 @@ from bt_probe.run.experiments.common import (
     Progress,
     Settings,
     cm,
+    detected_words,
+    every_collapse_at_push,
     finish,
     mean,
     newtons,
@@ -30,7 +32,7 @@ from bt_probe.run.experiments.common import (
     run_all,
     start_jitter,
 )
-from bt_probe.run.result import RunResult
+from bt_probe.run.result import RunResult, collapses_detected_at_push
 from bt_probe.run.runner import RunSpec
 from bt_probe.walk.records import ProbeRecord
 
@@ -57,13 +59,14 @@ def experiment_a(
         first.outcome,
         first.sim_time_s,
     )
-    rows = [_row_a(label, r) for label, r, _ in results]
+    rows = [_row_a(label, r, record) for label, r, record in results]
     margins = [
         r.mean_stability_margin_m for _, r, _ in results if r.mean_stability_margin_m is not None
     ]
     mins = [r.min_stability_margin_m for _, r, _ in results if r.min_stability_margin_m is not None]
     crossed = sum(r.outcome == "crossed" for _, r, _ in results)
     all_detected = sum(r.collapses_detected == r.collapses_encountered for _, r, _ in results)
+    all_at_push = sum(every_collapse_at_push(r, record) for _, r, record in results)
     summary: dict[str, Any] = {
         "experiment": "A",
         "backend": s.backend,
@@ -73,6 +76,7 @@ def experiment_a(
         "seed": s.seed,
         "crossed": crossed,
         "runs_with_every_collapse_detected": all_detected,
+        "runs_with_every_collapse_detected_at_the_push": all_at_push,
         "alerts": sum(len(r.alerts) for _, r, _ in results),
         "mean_stability_margin_m": mean(margins),
         "min_stability_margin_m": min(mins) if mins else None,
@@ -89,6 +93,7 @@ def experiment_a(
         "|---|---|---|",
         f"| crossed | {crossed}/{s.runs} | 5/5 |",
         f"| every collapse detected | {all_detected}/{s.runs} | 5/5 |",
+        f"| ... by the push that broke it | {all_at_push}/{s.runs} | 5/5 |",
         f"| alerts | {summary['alerts']} | 0 |",
         f"| mean stability margin | {cm(summary['mean_stability_margin_m'])} | 15.1 cm |",
         f"| min stability margin | {cm(summary['min_stability_margin_m'])} | (positive) |",
@@ -98,7 +103,8 @@ def experiment_a(
         "|---|---|---|---|---|---|---|---|",
     ]
     md += [
-        f"| {r['label']} | {r['outcome']} | {r['detected']}/{r['encountered']} | {r['probes']}"
+        f"| {r['label']} | {r['outcome']} | "
+        f"{detected_words(r['detected'], r['encountered'], r['at_push'])} | {r['probes']}"
         f" | {r['steps']} | {cm(r['mean_margin_m'])} | {cm(r['min_margin_m'])} | "
         f"{r['alerts']} |"
         for r in rows
@@ -216,11 +222,12 @@ def force_estimate_check(spec: RunSpec) -> dict[str, Any]:
     }
 
 
-def _row_a(label: str, r: RunResult) -> dict[str, Any]:
+def _row_a(label: str, r: RunResult, record: dict[str, Any]) -> dict[str, Any]:
     return {
         "label": label,
         "outcome": r.outcome,
         "detected": r.collapses_detected,
+        "at_push": collapses_detected_at_push(record),
         "encountered": r.collapses_encountered,
         "probes": r.probes,
         "steps": r.steps,

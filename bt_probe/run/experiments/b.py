@@ -18,8 +18,17 @@ from bt_probe.model.materials import load_materials
 from bt_probe.model.robot_description import load_robot
 from bt_probe.model.testbed import Testbed, parse_testbed
 from bt_probe.model.urdf import FOOT_RADIUS
-from bt_probe.run.experiments.common import PAPER, Progress, Settings, finish, run_all, to_toml
-from bt_probe.run.result import RunResult
+from bt_probe.run.experiments.common import (
+    PAPER,
+    Progress,
+    Settings,
+    detected_words,
+    every_collapse_at_push,
+    finish,
+    run_all,
+    to_toml,
+)
+from bt_probe.run.result import RunResult, collapses_detected_at_push
 from bt_probe.walk.gait import initial_stance, leaders
 from bt_probe.walk.records import ProbeRecord
 
@@ -121,12 +130,21 @@ def experiment_b(
         region = label.split()[1]
         ok, through = b_success(r), b_fell_through(r)
         d = per_region.setdefault(
-            region, {"success": 0, "crossed": 0, "runs": 0, "outcomes": [], "fell_through": 0}
+            region,
+            {
+                "success": 0,
+                "crossed": 0,
+                "runs": 0,
+                "outcomes": [],
+                "fell_through": 0,
+                "every_collapse_detected_at_the_push": 0,
+            },
         )
         d["runs"] += 1
         d["success"] += ok
         d["crossed"] += r.outcome == "crossed"
         d["fell_through"] += through
+        d["every_collapse_detected_at_the_push"] += every_collapse_at_push(r, record)
         d["outcomes"].append(r.outcome)
         testbed = spec[1].testbed
         assert isinstance(testbed, Testbed)
@@ -138,6 +156,7 @@ def experiment_b(
                 "outcome": r.outcome,
                 "reason": record.get("reason", ""),
                 "detected": r.collapses_detected,
+                "at_push": collapses_detected_at_push(record),
                 "encountered": r.collapses_encountered,
                 "collapses": [
                     {k: c[k] for k in ("time", "leg", "load", "probing")}
@@ -156,8 +175,8 @@ def experiment_b(
         "regions": per_region,
         "k_bounds_m": region_bounds(),
         "k_sampling": "uniform over each whole interval, seeded by the base seed and region",
-        "success_rule": "crossed, every collapse met detected by a probe (no leg fell through "
-        "the region), and no alert raised",
+        "success_rule": "crossed, every collapse met detected by the foothold test that broke "
+        "it (no leg fell through the region), and no alert raised",
         "paper": PAPER["B"],
         "per_run": rows,
     }
@@ -167,11 +186,14 @@ def experiment_b(
         f"s = {100 * S:.0f} cm, d = {100 * D:.0f} cm, t = {100 * T:.0f} cm; k is the distance "
         "from the probing foot's stride start to the region, drawn uniformly over each whole "
         f"interval (seed {s.seed}). Success (paper): every leg passed the region without "
-        "falling through it, i.e. crossed, every collapse met was detected by a probe, and "
-        "no alert was raised.",
+        "falling through it, i.e. crossed, every collapse met was detected by the foothold "
+        "test that broke it (that push, or a later spot of the same foothold), and no alert "
+        "was raised. The last column counts the runs where the push that broke each collapse "
+        "said so itself.",
         "",
-        "| region | k (cm) | bt_probe | paper | crossed | a leg fell through |",
-        "|---|---|---|---|---|---|",
+        "| region | k (cm) | bt_probe | paper | crossed | a leg fell through | every collapse "
+        "detected at the push |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, (lo, hi) in region_bounds().items():
         if name not in per_region:
@@ -179,7 +201,8 @@ def experiment_b(
         d = per_region[name]
         md.append(
             f"| {name} | {100 * lo:.0f}–{100 * hi:.0f} | {d['success']}/{d['runs']} | "
-            f"{PAPER['B'][name]} | {d['crossed']}/{d['runs']} | {d['fell_through']} |"
+            f"{PAPER['B'][name]} | {d['crossed']}/{d['runs']} | {d['fell_through']} | "
+            f"{d['every_collapse_detected_at_the_push']}/{d['runs']} |"
         )
     md += [
         "",
@@ -189,7 +212,8 @@ def experiment_b(
     ]
     md += [
         f"| {r['label']} | {'yes' if r['success'] else 'no'} | {r['outcome']} | "
-        f"{r['detected']}/{r['encountered']} | {r['reason']} | {r['why']} |"
+        f"{detected_words(r['detected'], r['encountered'], r['at_push'])} | {r['reason']} | "
+        f"{r['why']} |"
         for r in rows
     ]
     return finish(out, summary, md)

@@ -15,7 +15,7 @@ from bt_probe.errors import BtProbeError, RunError
 from bt_probe.files import atomic
 from bt_probe.model.testbed import Testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
-from bt_probe.run.result import RunResult, run_files, write_run
+from bt_probe.run.result import RunResult, collapses_detected_at_push, run_files, write_run
 from bt_probe.run.runner import RunSpec, run
 
 PAPER: dict[str, Any] = {
@@ -111,6 +111,21 @@ def start_jitter(seed: int, n: int, amplitude: float) -> list[tuple[float, float
     """`n` seeded start offsets (m), each coordinate uniform in +/- `amplitude`."""
     rng = np.random.default_rng(seed)
     return [tuple(v) for v in rng.uniform(-amplitude, amplitude, size=(n, 2))]
+
+
+def detected_words(detected: int | None, met: int | None, at_push: int | None) -> str:
+    """'3/3', or '3/3 (2 at the push)' where a later spot of a foothold test found what its
+    push had broken (`bt_probe.run.result.collapses_detected_at_push`)."""
+    text = f"{detected}/{met}"
+    if at_push is not None and detected is not None and at_push < detected:
+        text += f" ({at_push} at the push)"
+    return text
+
+
+def every_collapse_at_push(r: RunResult, record: dict[str, Any]) -> bool:
+    """Whether the push that broke each collapse met said so itself."""
+    at_push = collapses_detected_at_push(record)
+    return at_push is not None and at_push == (r.collapses_encountered or 0)
 
 
 def percent(v: float | None) -> str:

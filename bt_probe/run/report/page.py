@@ -119,6 +119,9 @@ def _summary(run: RunView) -> str:
         if r.get("collapses_encountered") is None
         else f"{r['collapses_detected']} of {r['collapses_encountered']} detected"
     )
+    later = sum(1 for c in rec.get("collapses") or [] if c.get("detected") == "test")
+    if later:
+        collapses += f" ({later} by a later spot of the foothold whose push broke it)"
 
     def cm(v: float | None) -> str:
         return "n/a" if v is None else f"{100 * v:.1f} cm"
