@@ -125,8 +125,15 @@ def test_a_local_cluster_campaign_writes_every_run_and_a_summary(local_campaign:
     assert summary["runs"] == summary["finished"] == summary["walked_now"] == 4
     assert summary["engine"] == "dask LocalCluster of 2 worker processes"
     assert summary["workers"] == 2 and summary["walks_per_minute"] > 0
-    outcomes = summary["by_backend"]["kinematic"]["outcomes"]
+    kinematic = summary["by_backend"]["kinematic"]
+    outcomes = kinematic["outcomes"]
     assert sum(outcomes.values()) == 4
+    # both counts of detections: by the foothold test, and by the push that broke the patch
+    runs = _results(local_campaign).values()
+    how = [c["detected"] for r in runs for c in r["record"]["collapses"]]
+    assert kinematic["collapses_encountered"] == len(how)
+    assert kinematic["collapses_detected"] == sum(h is not None for h in how)
+    assert kinematic["collapses_detected_at_push"] == how.count("push")
     reports = summary["reports"]
     md = (local_campaign / "summary.md").read_text()
     assert len(reports) == 4

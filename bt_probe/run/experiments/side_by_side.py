@@ -30,6 +30,7 @@ def headline(summary: dict[str, Any]) -> Headline:
         return [
             ("crossed", f"{summary['crossed']}/{n}"),
             ("every collapse detected", f"{summary['runs_with_every_collapse_detected']}/{n}"),
+            ("... by the push that broke it", _of(summary.get(AT_PUSH_A), n)),
             ("alerts", str(summary["alerts"])),
             ("mean stability margin", cm(summary["mean_stability_margin_m"])),
             ("min stability margin", cm(summary["min_stability_margin_m"])),
@@ -45,6 +46,14 @@ def headline(summary: dict[str, Any]) -> Headline:
             rows.append(
                 (f"region {region}: a leg fell through", str(d["fell_through"]) if d else "–")
             )
+        for region in ("I", "II", "III"):
+            d = summary["regions"].get(region)
+            rows.append(
+                (
+                    f"region {region}: every collapse detected at the push",
+                    _of(d.get(AT_PUSH_B), d["runs"]) if d else "–",
+                )
+            )
         return rows
     if name == "C":
         table = summary["table"]
@@ -59,6 +68,16 @@ def headline(summary: dict[str, Any]) -> Headline:
             for gait in _C_GAITS
         ]
     raise RunError(f"not an experiment summary (experiment {name!r}: A, B or C)")
+
+
+#: The summaries' counts of runs whose every collapse the push that broke it said (absent in
+#: summaries written before detections were told apart).
+AT_PUSH_A = "runs_with_every_collapse_detected_at_the_push"
+AT_PUSH_B = "every_collapse_detected_at_the_push"
+
+
+def _of(count: int | None, n: int) -> str:
+    return "–" if count is None else f"{count}/{n}"
 
 
 def _paper(name: str) -> dict[str, str]:
