@@ -125,6 +125,7 @@ class ProbeStep(WalkBehaviour):
 
         w, leg = self.walker, self.port("leg")
         r, i, which = w.robot, w.robot.index(leg), self.port("foothold")
+        m = r.desc.motion
         target_xy = self.target(leg)
         if (yield from p.pose_for_probe(w, i, target_xy)) != Status.SUCCESS:
             self.feedback_message = f"{leg}: the other legs cannot hold the robot"
@@ -152,8 +153,10 @@ class ProbeStep(WalkBehaviour):
             else:
                 yield from p.respot(w, i, spot, touched_z)
             force = p.target_force(w, i, spot_xy)
-            profile = yield from p.push(w, i, spot, force)
-            verdict = p.decide(self.detector, profile, force, r.desc.motion.probe_min_fraction)
+            # the point itself as the paper pushes it; the spots around it faster
+            speed = m.probe_speed if k == len(spots) - 1 else m.spot_push_speed
+            profile = yield from p.push(w, i, spot, force, speed)
+            verdict = p.decide(self.detector, profile, force, m.probe_min_fraction)
             record = p.probe_record(
                 w, leg, which, spot_xy, force, verdict, profile, behind=behind, test=test
             )

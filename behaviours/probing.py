@@ -118,9 +118,10 @@ def target_force(w: Walker, index: int, target_xy: np.ndarray) -> float:
 
 
 def push(
-    w: Walker, index: int, point: np.ndarray, force: float
+    w: Walker, index: int, point: np.ndarray, force: float, speed: float | None = None
 ) -> Generator[None, None, ProbeProfile]:
-    """Lower foot `index` onto `point` and push along gravity; return the recorded profile.
+    """Lower foot `index` onto `point` and push along gravity at `speed` (default: the
+    probe speed); return the recorded profile.
 
     Pushing stops at `force`, at the probe depth, or when the force has levelled off (the
     body starts to lift off the other feet before the target is reached: pushing on would
@@ -134,6 +135,7 @@ def push(
     t_hold: float | None = None
     peak, t_peak = 0.0, r.time
     t_last = r.time
+    speed = m.probe_speed if speed is None else speed
     while True:
         yield
         load = float(r.loads[index])
@@ -155,7 +157,7 @@ def push(
                 t_hold = profile.hold_start = r.time
             else:
                 # the backend's own period, which may differ from the nominal one
-                step = m.probe_speed * max(r.time - t_last, 0.0)
+                step = speed * max(r.time - t_last, 0.0)
                 r.set_foot(index, r.feet[index] - np.array([0.0, 0.0, step]))
         elif r.time - t_hold >= m.probe_hold:
             profile.contact_z = contact_z

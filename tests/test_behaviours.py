@@ -403,11 +403,35 @@ def test_region_probe_moves_on_low_between_spots(ready_to_probe):
 
     rises = [rise_over_touch(a.t_end, b.t_start) for a, b in itertools.pairwise(probes)]
     assert len(rises) == 3
-    one_sample = m.probe_speed * robot.desc.control_period  # contact is seen a period late
+    # contact is seen a period late (the spots after the first but the point: the spot speed)
+    one_sample = max(m.probe_speed, m.spot_push_speed) * robot.desc.control_period
     assert all(0.0 < rise <= m.respot_clearance + one_sample for rise in rises), rises
     # the first push comes down from the probe clearance, as the paper's does
     lift = next(s.time for s in log if not s.stance)
     assert rise_over_touch(lift, probes[0].t_start) > 2 * m.respot_clearance
+
+
+def test_region_probe_pushes_the_spots_around_the_point_at_the_spot_speed(ready_to_probe):
+    """The lead and follower spots are pushed at `motion.spot_speed`, the point itself at the
+    probe speed, as the paper's walk pushes it: the extra spots cost less, and the push that
+    sets the foot down on P is the paper's."""
+    robot, _, _ = ready_to_probe("flat")
+    m = robot.desc.motion
+    assert m.spot_push_speed == pytest.approx(0.05) and m.probe_speed == pytest.approx(0.02)
+    _, log = region_probe(robot)
+    probes = blackboard("probes")
+    assert [p.behind_m for p in probes] == [-0.015, 0.04, 0.02, 0.0]
+
+    def descent_rate(p) -> float:
+        """The commanded foot's speed down (m/s) over the push's first 0.1 s of contact."""
+        push = [s for s in log if p.t_start <= s.time <= p.t_start + 0.1 + 1e-9]
+        assert len(push) >= 5
+        return (push[0].foot[2] - push[-1].foot[2]) / (push[-1].time - push[0].time)
+
+    rates = [descent_rate(p) for p in probes]
+    assert rates[:3] == pytest.approx([m.spot_push_speed] * 3, rel=1e-6), rates
+    assert rates[3] == pytest.approx(m.probe_speed, rel=1e-6), rates
+    assert all(p.outcome == "held" for p in probes)
 
 
 def test_region_probe_rejects_a_foothold_on_a_patch_edge_by_its_lead_spot(ready_to_probe, tmp_path):

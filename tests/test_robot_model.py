@@ -104,6 +104,10 @@ def test_load_by_path_and_defaults() -> None:
     j = robot.legs[0].joints[0]
     assert (j.offset, j.zero, j.kt, j.torque_gain, j.torque_offset) == (0.0, 2048, 1.6, 1.0, 0.0)
     assert robot.legs[1].joints[1].direction == -1
+    # no spot speed: a region-aware probe pushes every spot at the probe speed
+    assert robot.motion.spot_speed is None
+    assert robot.motion.spot_push_speed == robot.motion.probe_speed
+    assert load_robot("hexapod").motion.spot_push_speed == pytest.approx(0.05)
 
 
 def test_unknown_robot_name() -> None:
@@ -134,6 +138,7 @@ BROKEN = [
     ("zero_link", "leg[0].joint[0].link", "must be > 0"),
     ("negative_mass", "leg[1].joint[0].mass", "must be > 0"),
     ("zero_width", "body.width", "must be > 0"),
+    ("spot_speed", "motion.spot_speed", "must be > 0"),
     ("mass_mismatch", "mass", "must equal body.mass + all link masses"),
     ("bad_axis", "leg[0].joint[0].axis", "must be one of yaw, roll, pitch"),
     ("bad_stance", "gait.stance", "must be one of"),

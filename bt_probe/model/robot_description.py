@@ -174,6 +174,14 @@ class MotionSpec:
     load_levelling_limit: float = 0.01
     unload_speed: float = 0.05
     respot_clearance: float = 0.003
+    #: m/s, push speed on the spots of a region-aware probe other than the point itself
+    #: (None: `probe_speed`, as every push of the paper's walk)
+    spot_speed: float | None = None
+
+    @property
+    def spot_push_speed(self) -> float:
+        """The push speed on a region-aware probe's lead and follower spots."""
+        return self.probe_speed if self.spot_speed is None else self.spot_speed
 
 
 @dataclass(frozen=True)
@@ -474,6 +482,7 @@ def _parse_motion(t: Table) -> MotionSpec:
         load_levelling_limit=t.number("load_levelling_limit", 0.01, min=0.0, max=0.05),
         unload_speed=t.number("unload_speed", 0.05, positive=True),
         respot_clearance=t.number("respot_clearance", 0.003, positive=True, max=0.05),
+        spot_speed=t.number("spot_speed", positive=True) if t.has("spot_speed") else None,
     )
     t.reject_unknown()
     return motion
