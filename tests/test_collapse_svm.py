@@ -173,6 +173,37 @@ def test_generated_probes_are_labelled_by_ground_truth():
     assert set(COLUMNS) == set(rows[0].as_csv())
 
 
+@pytest.mark.parametrize(("backend", "n"), [("kinematic", 70), ("pybullet", 14)])
+def test_the_shipped_svm_decides_probes_pushed_at_the_spot_speed(backend, n, shipped):
+    """A region-aware probe pushes the spots around its point at `motion.spot_speed`, 2.5
+    times the speed of every probe the SVM was trained on. Its four features are forces and
+    displacements, not times, and it still decides such probes right on both backends (the
+    whole check, 700 probes a backend: docs/region-probing.md)."""
+    from bt_probe.model.robot_description import load_robot
+    from bt_probe.run.probe_generation import generate
+
+    motion = load_robot("hexapod").motion
+    assert motion.spot_push_speed > 2 * motion.probe_speed
+    plan = sample_plan(n, seed=11)
+    fast = generate(plan, backend, speed=motion.spot_push_speed)
+    X = np.array([r.features for r in fast])
+    y = np.array([r.collapsed for r in fast], dtype=int)
+    assert 0 < y.sum() < n  # both kinds of ground, or the check says nothing
+    assert np.array_equal(shipped.predict(X), y)
+    # the speed is the push's: a sound probe reaches its force sooner (kinematic: 2.5 times
+    # as soon; PyBullet, where the leg and the body give a little: about 1.6 times)
+    from bt_probe.run.probe_generation import Prober
+
+    wood = next(p for p in plan if p.material == "wood")
+    durations = []
+    for speed in (None, motion.spot_push_speed):
+        with Prober(backend, speed=speed) as prober:
+            profile, collapsed = prober.push(wood)
+        assert not collapsed and profile.hold_start is not None
+        durations.append(profile.hold_start - profile.time[0])
+    assert durations[1] < 0.75 * durations[0], durations
+
+
 def test_detector_decides_a_profile(shipped):
     firm = ProbeProfile()
     soft = ProbeProfile()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import math
 import shlex
 import sys
 import time
@@ -51,6 +52,13 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
     common.add_backend_arguments(d, NEEDS, "backends with ground truth, snapshots and materials")
     d.add_argument("--n", type=int, default=2100, help="number of probes")
     d.add_argument("--seed", type=int, default=0, help="random seed (recorded beside the CSV)")
+    d.add_argument(
+        "--speed",
+        type=_positive,
+        metavar="M/S",
+        help="push speed (default: the robot's motion.probe_speed; its spot_speed is what a "
+        "region-aware probe pushes the spots around the point at)",
+    )
     d.add_argument("--out", type=Path, required=True, help="CSV file; FILE.json beside it")
     common.add_engine_arguments(d)
     t = sub.add_parser("train", help="train the SVM on datasets; MODEL + MODEL card JSON")
@@ -92,10 +100,29 @@ def _dataset_command(args: argparse.Namespace) -> str:
             str(args.n),
             "--seed",
             str(args.seed),
+            *(["--speed", f"{args.speed:g}"] if args.speed is not None else []),
             "--out",
             str(args.out),
         ]
     )
+
+
+def _positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text}")
+    return value
+
+
+def _probe_speed() -> float:
+    """The shipped robot's probe speed (m/s): what a push goes at without --speed."""
+    from bt_probe.model.robot_description import load_robot
+
+    return load_robot("hexapod").motion.probe_speed
 
 
 def _sha256(path: Path) -> str:
@@ -126,6 +153,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
             workers=workers,
             progress=lambda k: bar.update(k - bar.n),
             scheduler=engine.scheduler,
+            speed=args.speed,
         )
     wall = time.perf_counter() - t0
     path = write_dataset(rows, args.out)
@@ -134,6 +162,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "backend": args.backend,
         "n": len(rows),
+        "push_speed_m_s": args.speed if args.speed is not None else _probe_speed(),
         "collapsed": sum(r.collapsed for r in rows),
         "counts": counts(rows),
         "sha256": _sha256(path),

@@ -157,15 +157,19 @@ def _over_the_probe_point(
 
 
 class Push(WalkBehaviour):
-    """ProbeStep's push alone: foot `index` on `point`, to `force`; keeps the profile."""
+    """ProbeStep's push alone: foot `index` on `point`, to `force`, at `speed` (None: the
+    probe speed); keeps the profile."""
 
-    def __init__(self, index: int, point: np.ndarray, force: float) -> None:
+    def __init__(
+        self, index: int, point: np.ndarray, force: float, speed: float | None = None
+    ) -> None:
         super().__init__(name="push")
-        self.index, self.point, self.force = index, point, force
+        self.index, self.point, self.force, self.speed = index, point, force, speed
         self.profile: ProbeProfile | None = None
 
     def run(self) -> Task:
-        self.profile = yield from probing.push(self.walker, self.index, self.point, self.force)
+        w = self.walker
+        self.profile = yield from probing.push(w, self.index, self.point, self.force, self.speed)
         return Status.SUCCESS
 
 
@@ -173,9 +177,11 @@ class FullProbe(WalkBehaviour):
     """A whole probe from the pieces (posing, push, decision, standing on or lifting off),
     pushing to a given force instead of the one the posed robot would aim for."""
 
-    def __init__(self, leg: str, force: float, detector: Detector) -> None:
+    def __init__(
+        self, leg: str, force: float, detector: Detector, speed: float | None = None
+    ) -> None:
         super().__init__(name=f"probe {leg}")
-        self.leg, self.force, self.decider = leg, force, detector
+        self.leg, self.force, self.decider, self.speed = leg, force, detector, speed
         self.profile: ProbeProfile | None = None
 
     def run(self) -> Task:
@@ -184,7 +190,7 @@ class FullProbe(WalkBehaviour):
         if point is None:
             return Status.FAILURE
         own = probing.target_force(w, i, point[:2])  # "untested" is judged against this
-        self.profile = yield from probing.push(w, i, point, self.force)
+        self.profile = yield from probing.push(w, i, point, self.force, self.speed)
         verdict = probing.decide(
             self.decider, self.profile, own, w.robot.desc.motion.probe_min_fraction
         )
@@ -192,10 +198,12 @@ class FullProbe(WalkBehaviour):
         return Status.SUCCESS
 
 
-def run_push(robot: Robot, index: int, point: np.ndarray, p: ProbeParams) -> ProbeProfile:
-    """Push foot `index` on `point` to `p`'s target force, one control period a tick on
-    `robot`; the recorded force/displacement profile."""
-    push = Push(index, point, p.target_force)
+def run_push(
+    robot: Robot, index: int, point: np.ndarray, p: ProbeParams, speed: float | None = None
+) -> ProbeProfile:
+    """Push foot `index` on `point` to `p`'s target force at `speed` (None: the probe speed),
+    one control period a tick on `robot`; the recorded force/displacement profile."""
+    push = Push(index, point, p.target_force, speed)
     ticker = Ticker(push, robot)
     ticker.run(MAX_TICKS)
     if push.profile is None:
@@ -275,9 +283,16 @@ class Prober:
     there the posing material matters a little: every kind is posed over wood.)
     """
 
-    def __init__(self, backend: str = "kinematic", materials: dict[str, Material] | None = None):
+    def __init__(
+        self,
+        backend: str = "kinematic",
+        materials: dict[str, Material] | None = None,
+        speed: float | None = None,
+    ):
         backend_table.require(backend, *NEEDS, purpose="probe datasets")
         self.backend = backend
+        #: the push speed (m/s; None: the robot's probe speed)
+        self.speed = speed
         self.materials = materials or load_materials()
         self.point_xy = _probe_point()
         self._worlds: dict[str, PosedWorld] = {}
@@ -311,7 +326,7 @@ class Prober:
         """Probe `p` from the posed state: the profile as measured (no noise added), and
         whether the region gave way."""
         w = self.world_for(scaled_material(self.materials[p.material], p))
-        profile = run_push(w.robot, w.index, w.point, p)
+        profile = run_push(w.robot, w.index, w.point, p, self.speed)
         truth = ground_truth(w.backend)
         assert truth is not None
         return profile, bool(truth.collapses)
@@ -334,12 +349,15 @@ class Prober:
         self.close()
 
 
-def probe_full(p: ProbeParams, backend: str, materials: dict[str, Material]) -> ProbeRow:
-    """One whole probe (posing included) on a fresh `backend` world for this probe."""
+def probe_full(
+    p: ProbeParams, backend: str, materials: dict[str, Material], speed: float | None = None
+) -> ProbeRow:
+    """One whole probe (posing included) on a fresh `backend` world for this probe, pushed at
+    `speed` (None: the probe speed)."""
     backend_table.require(backend, Capability.GROUND_TRUTH, purpose="probe datasets")
     testbed = probe_testbed(_probe_point(), scaled_material(materials[p.material], p), materials)
     walk = runner.prepare(runner.RunSpec(testbed=testbed, backend=backend))
-    probe = FullProbe(LEG, p.target_force, ThresholdDetector())
+    probe = FullProbe(LEG, p.target_force, ThresholdDetector(), speed)
     ticker = Ticker(probe, walk.robot)
     try:
         ticker.run(MAX_TICKS)
@@ -357,19 +375,19 @@ CHUNK = 10
 
 #: This process's probers, one per backend, made on first use (a worker keeps its posed
 #: worlds for every chunk it is given).
-_PROBERS: dict[str, Prober] = {}
+_PROBERS: dict[tuple[str, float | None], Prober] = {}
 
 
-def _prober(backend: str) -> Prober:
-    if backend not in _PROBERS:
-        _PROBERS[backend] = Prober(backend)
-    return _PROBERS[backend]
+def _prober(backend: str, speed: float | None) -> Prober:
+    if (backend, speed) not in _PROBERS:
+        _PROBERS[backend, speed] = Prober(backend, speed=speed)
+    return _PROBERS[backend, speed]
 
 
-def _chunk(task: tuple[str, list[ProbeParams]]) -> list[ProbeRow]:
-    """One worker task: these probes on this process's prober for the backend."""
-    backend, plan = task
-    prober = _prober(backend)
+def _chunk(task: tuple[str, list[ProbeParams], float | None]) -> list[ProbeRow]:
+    """One worker task: these probes on this process's prober for the backend and speed."""
+    backend, plan, speed = task
+    prober = _prober(backend, speed)
     return [prober.probe(p) for p in plan]
 
 
@@ -380,8 +398,10 @@ def generate(
     progress: Callable[[int], None] | None = None,
     fast: bool = True,
     scheduler: str | None = None,
+    speed: float | None = None,
 ) -> list[ProbeRow]:
-    """Run every probe of `plan` on `backend`; rows in plan order, the same for any engine.
+    """Run every probe of `plan` on `backend`, each pushed at `speed` (m/s; None: the robot's
+    probe speed); rows in plan order, the same for any engine.
 
     Every probe starts from the same posed state (`Prober`), so a row does not depend on
     which probes ran before it in a worker: the plan is cut into chunks of `CHUNK` probes,
@@ -393,17 +413,17 @@ def generate(
     """
     if not fast:
         materials = load_materials()
-        return list(_each(lambda p: probe_full(p, backend, materials), plan, progress))
+        return list(_each(lambda p: probe_full(p, backend, materials, speed), plan, progress))
     backend_table.require(backend, *NEEDS, purpose="probe datasets")
     engine = EngineSpec(workers, scheduler)
     if not engine.distributed or len(plan) <= CHUNK:
-        with Prober(backend) as prober:
+        with Prober(backend, speed=speed) as prober:
             return list(_each(prober.probe, plan, progress))
     chunks = [plan[k : k + CHUNK] for k in range(0, len(plan), CHUNK)]
     parts: list[list[ProbeRow] | None] = [None] * len(chunks)
     done = 0
     with Engine(engine) as eng:
-        for k, rows in eng.map(_chunk, [(backend, c) for c in chunks]):
+        for k, rows in eng.map(_chunk, [(backend, c, speed) for c in chunks]):
             if isinstance(rows, TaskError):
                 raise RunError(f"probes {k * CHUNK}-{k * CHUNK + len(chunks[k]) - 1}: {rows}")
             parts[k] = rows
