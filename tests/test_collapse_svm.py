@@ -436,6 +436,34 @@ def test_give_way_finds_a_dip_while_the_foot_is_still_driven_down() -> None:
     assert not gave_way(profile(force, force.index(37.33) - 1))
 
 
+def test_a_foot_landing_at_the_spot_speed_bounces_without_giving_way() -> None:
+    """PyBullet, experiment A (jitter 2 cm) run 6: FL's push at 5 cm/s on a sound follower
+    spot, one sample per 1/48 s. The foot bounced as it landed (12.7 N, then 12.0: 5.4 % of
+    the peak, 0.04 s after the touch) and the rule stopped a sound walk. A fall in the first
+    PUSH_DROP_SETTLE after the touch is the landing; the same fall later is a break."""
+    from bt_probe.collapse.give_way import PUSH_DROP_SETTLE, gave_way
+    from bt_probe.collapse.profile import ProbeProfile
+
+    dt = 1.0 / 48.0
+    force = [4.28, 12.7, 12.01, 14.5, 23.92, 29.12, 32.53, 35.06, 39.37, 44.14, 47.96, 51.2,
+             58.77, 49.91, 52.3, 53.6, 54.0, 53.8]  # fmt: skip
+    hold_at = force.index(58.77)
+
+    def profile(samples: list[float]) -> ProbeProfile:
+        p = ProbeProfile()
+        for k, f in enumerate(samples):
+            p.add(10.0 + dt * k, f, 0.00104 * k)
+        p.hold_start = 10.0 + dt * hold_at
+        return p
+
+    assert 2 * dt < PUSH_DROP_SETTLE
+    assert not gave_way(profile(force))
+    # the same fall once the foot has settled (after the 7th sample, 0.15 s in) is a break
+    late = [*force[:7], 32.53 - 2.5, *force[7:]]
+    assert late[7] < late[6] - 0.05 * max(late[:7])
+    assert gave_way(profile(late[: len(force)]))
+
+
 def test_give_way_holds_for_every_shipped_sound_probe_it_can_see() -> None:
     """No sound probe of a kinematic walk on flat ground gives way (PyBullet's walks are
     checked by the PyBullet tests)."""

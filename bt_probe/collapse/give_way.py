@@ -11,8 +11,9 @@ either of two things:
   before the edge caught it;
 - while the foot was still being driven down (before `ProbeProfile.hold_start`), the force
   fell from one sample to the next by more than `PUSH_DROP_FRACTION` of the largest force so
-  far, once that was at least `PUSH_DROP_MIN_PEAK`: a patch under part of the foot broke
-  while the edge's corner held the rest (a sphere foot a few millimetres inside a patch).
+  far, once that was at least `PUSH_DROP_MIN_PEAK` and the foot had been on the ground for
+  `PUSH_DROP_SETTLE`: a patch under part of the foot broke while the edge's corner held the
+  rest (a sphere foot a few millimetres inside a patch).
 
 On sound ground a push rises as long as the foot is driven down (PyBullet: one-sample dips of
 2 % at most), and nothing makes its force halve; it sags by about 6 % only once the foot
@@ -33,6 +34,10 @@ GIVE_WAY_MIN_PEAK = 5.0
 PUSH_DROP_FRACTION = 0.05
 #: ... once the peak was at least this (N): a first touch wobbles by more.
 PUSH_DROP_MIN_PEAK = 10.0
+#: ... and once the foot had touched this long ago (s): a foot that lands at the spot speed
+#: (5 cm/s) bounces first (PyBullet, wood: a 5.4 % fall at 12.7 N two samples, 0.04 s, after
+#: the touch, which stopped a sound walk).
+PUSH_DROP_SETTLE = 0.1
 
 
 def gave_way(profile: ProbeProfile) -> bool:
@@ -40,12 +45,14 @@ def gave_way(profile: ProbeProfile) -> bool:
     peak = 0.0
     pushing_until = profile.hold_start
     previous: float | None = None
+    settled = profile.time[0] + PUSH_DROP_SETTLE if profile.time else 0.0
     for t, f in zip(profile.time, profile.force, strict=True):
         if peak >= GIVE_WAY_MIN_PEAK and f < GIVE_WAY_FRACTION * peak:
             return True
         pushing = pushing_until is not None and t <= pushing_until
         if (
             pushing
+            and t >= settled
             and previous is not None
             and peak >= PUSH_DROP_MIN_PEAK
             and previous - f > PUSH_DROP_FRACTION * peak
