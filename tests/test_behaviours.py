@@ -411,13 +411,19 @@ def test_region_probe_moves_on_low_between_spots(ready_to_probe):
     assert rise_over_touch(lift, probes[0].t_start) > 2 * m.respot_clearance
 
 
-def test_region_probe_pushes_the_spots_around_the_point_at_the_spot_speed(ready_to_probe):
-    """The lead and follower spots are pushed at `motion.spot_speed`, the point itself at the
-    probe speed, as the paper's walk pushes it: the extra spots cost less, and the push that
-    sets the foot down on P is the paper's."""
+@pytest.mark.parametrize("spot_speed", [0.05, None])
+def test_region_probe_pushes_the_spots_around_the_point_at_the_spot_speed(
+    ready_to_probe, spot_speed
+):
+    """A robot with `motion.spot_speed` pushes the lead and follower spots at it, the point
+    itself at the probe speed, as the paper's walk pushes it; the hexapod as shipped has none
+    and pushes every spot at the probe speed."""
     robot, _, _ = ready_to_probe("flat")
+    assert robot.desc.motion.spot_speed is None  # the shipped hexapod
+    robot.desc = replace(robot.desc, motion=replace(robot.desc.motion, spot_speed=spot_speed))
     m = robot.desc.motion
-    assert m.spot_push_speed == pytest.approx(0.05) and m.probe_speed == pytest.approx(0.02)
+    assert m.probe_speed == pytest.approx(0.02)
+    assert m.spot_push_speed == pytest.approx(spot_speed or m.probe_speed)
     _, log = region_probe(robot)
     probes = blackboard("probes")
     assert [p.behind_m for p in probes] == [-0.015, 0.04, 0.02, 0.0]

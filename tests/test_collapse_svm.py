@@ -175,17 +175,18 @@ def test_generated_probes_are_labelled_by_ground_truth():
 
 @pytest.mark.parametrize(("backend", "n"), [("kinematic", 70), ("pybullet", 14)])
 def test_the_shipped_svm_decides_probes_pushed_at_the_spot_speed(backend, n, shipped):
-    """A region-aware probe pushes the spots around its point at `motion.spot_speed`, 2.5
-    times the speed of every probe the SVM was trained on. Its four features are forces and
-    displacements, not times, and it still decides such probes right on both backends (the
-    whole check, 700 probes a backend: docs/region-probing.md)."""
+    """A robot with `motion.spot_speed` pushes the spots around a region-aware probe's point
+    at it: 5 cm/s is 2.5 times the speed of every probe the SVM was trained on. Its four
+    features are forces and displacements, not times, and it still decides such probes right
+    on both backends (the whole check, 700 probes a backend: docs/classifier.md)."""
     from bt_probe.model.robot_description import load_robot
     from bt_probe.run.probe_generation import generate
 
     motion = load_robot("hexapod").motion
-    assert motion.spot_push_speed > 2 * motion.probe_speed
+    spot_speed = 0.05
+    assert spot_speed > 2 * motion.probe_speed
     plan = sample_plan(n, seed=11)
-    fast = generate(plan, backend, speed=motion.spot_push_speed)
+    fast = generate(plan, backend, speed=spot_speed)
     X = np.array([r.features for r in fast])
     y = np.array([r.collapsed for r in fast], dtype=int)
     assert 0 < y.sum() < n  # both kinds of ground, or the check says nothing
@@ -196,7 +197,7 @@ def test_the_shipped_svm_decides_probes_pushed_at_the_spot_speed(backend, n, shi
 
     wood = next(p for p in plan if p.material == "wood")
     durations = []
-    for speed in (None, motion.spot_push_speed):
+    for speed in (None, spot_speed):
         with Prober(backend, speed=speed) as prober:
             profile, collapsed = prober.push(wood)
         assert not collapsed and profile.hold_start is not None

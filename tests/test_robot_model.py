@@ -107,7 +107,7 @@ def test_load_by_path_and_defaults() -> None:
     # no spot speed: a region-aware probe pushes every spot at the probe speed
     assert robot.motion.spot_speed is None
     assert robot.motion.spot_push_speed == robot.motion.probe_speed
-    assert load_robot("hexapod").motion.spot_push_speed == pytest.approx(0.05)
+    assert load_robot("hexapod").motion.spot_speed is None  # shipped: spots at probe_speed
 
 
 def test_unknown_robot_name() -> None:
