@@ -118,7 +118,7 @@ def check_replies(replies: list[Any]) -> dict[str, Any]:
 def test_a_client_polls_a_kinematic_walk_and_changes_nothing() -> None:
     plain, plain_record = walk_with(None, None, testbed="double-collapse")
     port = free_ports()
-    poller = Poller(port, hz=10.0)
+    poller = Poller(port, hz=40.0)  # >= 10 polls even where the walk takes under 1 s
     watched, record = walk_with(port, poller, testbed="double-collapse")
     assert watched == plain
     assert record["probes"] == plain_record["probes"]
