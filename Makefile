@@ -139,11 +139,13 @@ experiments: venv
 	$(VENV)/bin/bt-probe experiment B --backend pybullet --runs 20 --tree probe_walk,paper_walk --workers $(WORKERS) --out runs/experiments/B --force
 	$(VENV)/bin/bt-probe experiment C --backend pybullet --runs 5 --workers $(WORKERS) --out runs/experiments/C --force
 
-# The shipped walk over random terrain (docs/experiments/random.md): 1,000 kinematic and 100
-# PyBullet terrains. Interrupted, it resumes where it stopped.
+# Both walks over random terrain (docs/experiments/random.md): 1,000 kinematic and 100
+# PyBullet terrains each, about two hours on 2 cores. Interrupted, it resumes where it stopped.
 campaigns: venv
-	$(VENV)/bin/bt-probe campaign --terrains random:1000:7 --backend kinematic --workers $(WORKERS) --out runs/campaigns/random-kinematic
-	$(VENV)/bin/bt-probe campaign --terrains random:100:7 --backend pybullet --workers $(WORKERS) --out runs/campaigns/random-pybullet
+	$(VENV)/bin/bt-probe campaign probe_walk --terrains random:1000:7 --backend kinematic --workers $(WORKERS) --reports failed --out runs/campaigns/random-kinematic
+	$(VENV)/bin/bt-probe campaign paper_walk --terrains random:1000:7 --backend kinematic --workers $(WORKERS) --reports failed --out runs/campaigns/random-kinematic-paper_walk
+	$(VENV)/bin/bt-probe campaign probe_walk --terrains random:100:7 --backend pybullet --workers $(WORKERS) --reports failed --out runs/campaigns/random-pybullet
+	$(VENV)/bin/bt-probe campaign paper_walk --terrains random:100:7 --backend pybullet --workers $(WORKERS) --reports failed --out runs/campaigns/random-pybullet-paper_walk
 
 # The release: sdist and wheel in dist/. `python -m build` builds the wheel from the sdist, in
 # an isolated environment of its own (setuptools from the package index), so a file the sdist
