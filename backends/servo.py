@@ -257,6 +257,8 @@ class ServoBackend:
         self._desc: RobotDescription | None = None
         self._readings: dict[int, Reading] = {}
         self._goals: dict[int, int] = {}
+        #: The goals of the cycle before: the ones a reading shows the servos following.
+        self._held_goals: dict[int, int] = {}
         self._command: dict[int, int] = {}
         self._torque = False  # whether the servos should have torque now
         self._torque_sent = False  # whether torque on was ever sent (safe_stop relaxes then)
@@ -465,6 +467,7 @@ class ServoBackend:
         """
         present = {sid: r.position for sid, r in self._readings.items()}
         self._goals = dict(present)
+        self._held_goals = dict(present)
         for j in self.joints:
             sid = j.servo_id
             self._must(j, "goal := present position", self.bus.write_item, sid, "goal_position",
@@ -529,7 +532,7 @@ class ServoBackend:
         self._pace()
         self._cycle_id += 1
         t0 = time.perf_counter()
-        self._goals = goals
+        self._held_goals, self._goals = self._goals, goals
         try:
             problem = self.bus.sync_write("goal_position", goals)
             if problem is not None:
@@ -622,7 +625,9 @@ class ServoBackend:
                     j, f"Bus Watchdog reads {r.watchdog}, expected {self._watchdog_units}"
                 )
             if self._torque and self.freeze.cycles:
-                goal = self._goals[j.servo_id]
+                # a reading taken just after this cycle's goals went out cannot follow them
+                # yet, only the goals the servo had the whole last period to follow
+                goal = self._held_goals.get(j.servo_id, self._goals[j.servo_id])
                 loaded = abs(tau) > self.freeze_load * j.spec.effort
                 n = self.freeze.update(j.servo_id, goal, r.position, loaded)
                 if self.freeze.frozen(j.servo_id):

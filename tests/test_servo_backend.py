@@ -12,8 +12,8 @@ in a reading (hardware error, voltage, temperature, load) is found in the first 
 its onset; a servo that stays silent, late, dropped or corrupt fails the group read and its
 retry in that cycle and is named by the read alone, and so is one whose status packets come
 after stray bytes; a frozen joint is found once its goal has moved `freeze_error` away and it
-has stood still for `freeze_cycles` cycles (the test uses 1 cycle and 0.005 rad: within two
-cycles of the onset; a robot keeps the defaults).
+has stood still for `freeze_cycles` cycles, the goal being the one of the cycle before (the
+test uses 1 cycle and 0.005 rad: within five cycles of the onset; a robot keeps the defaults).
 """
 
 from __future__ import annotations
@@ -327,12 +327,15 @@ def test_fast_sync_read_walks_and_names_a_missing_block():
 
 
 @pytest.mark.slow
-def test_frozen_joints_are_found_within_four_cycles():
+def test_frozen_joints_are_found_within_five_cycles():
     # every joint freezes mid-walk; a freeze shows once a goal moves away from the frozen
     # reading, and the walk always moves some joint (posing alone turns joints at 0.1 rad/s
     # or more, 2 mrad a cycle), so with a 0.005 rad threshold and one still cycle it is found
-    # within four cycles: one or two while a leg swings, three or four when only the body
-    # poses (the onset falls wherever the walk is when the emulator's clock reaches it). The
+    # within five cycles: a cycle's reading is held against the goals of the cycle before,
+    # which the servo had a whole period to follow (held against the goals just sent, a
+    # joint at rest whose goal had just moved read as frozen 20 ms into a walk), so one cycle
+    # later than the goals just sent would show it (the onset falls wherever the walk is
+    # when the emulator's clock reaches it; found 2 or 3 cycles after it in four walks). The
     # emulator's joints never stick; on a robot keep the defaults (0.1 rad, 5 cycles), or
     # stiction under load reads as a freeze (measured here with 2 cycles: 4 cycles from the
     # onset).
@@ -342,7 +345,7 @@ def test_frozen_joints_are_found_within_four_cycles():
         assert result.outcome == "fault", record["reason"]
         assert re.match(r"servo \d+ \(\w+ \w+\): position frozen at [+-]\d", record["reason"])
         assert "for 1 cycle while the goal is" in record["reason"]
-        assert_found_promptly(backend, within=4)
+        assert_found_promptly(backend, within=5)
         assert_safe(path)
 
 
