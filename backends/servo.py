@@ -467,7 +467,6 @@ class ServoBackend:
         """
         present = {sid: r.position for sid, r in self._readings.items()}
         self._goals = dict(present)
-        self._held_goals = dict(present)
         for j in self.joints:
             sid = j.servo_id
             self._must(j, "goal := present position", self.bus.write_item, sid, "goal_position",
