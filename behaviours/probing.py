@@ -213,12 +213,16 @@ def unload(w: Walker, index: int) -> Task:
 
 def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
     """Lift the probing foot back up over `point`, off a foothold that did not hold: a foot
-    down in a hole first gives way sideways (`yield_sideways`), then it is unloaded gently,
-    then it rises straight up at the foot speed and moves over."""
+    down in a hole first gives way sideways (`yield_sideways`), is unloaded gently and rises
+    to the rim feeling for an edge above it (`rise_by_the_wall`); then it rises straight up
+    at the foot speed and moves over."""
     r = w.robot
-    if r.feet[index, 2] < point[2]:
+    in_hole = bool(r.feet[index, 2] < point[2])
+    if in_hole:
         yield from yield_sideways(w, index)
     yield from unload(w, index)
+    if in_hole:
+        yield from rise_by_the_wall(w, index, float(point[2]))
     here, over = r.feet[index].copy(), above(w, point)
     up = np.array([here[0], here[1], max(here[2], over[2])])  # straight up, off any wall
     yield from w.move_foot(index, np.array([here, up, over]))
@@ -246,6 +250,44 @@ def yield_sideways(w: Walker, index: int) -> Task:
     to = here.copy()
     to[:2] += off * (1.0 + SIDEWAYS_BACK_OFF / gap)
     yield from w.move_foot(index, np.array([here, to]), r.desc.motion.unload_speed)
+    return Status.SUCCESS
+
+
+#: A foot caught under an edge as it rises out of a hole goes back down this far (m) to come
+#: free ...
+CAUGHT_DROP = 3e-3
+#: ... and this far (m) sideways, the way the catch bends its leg (away from the edge) ...
+CAUGHT_STEP = 5e-3
+#: ... before it rises again, at most this many times; then it rises on regardless.
+CAUGHT_TRIES = 4
+
+
+def rise_by_the_wall(w: Walker, index: int, rim_z: float) -> Task:
+    """Raise a foot down in a hole to the hole's rim (`rim_z`) at the unload speed, feeling
+    for the panel's underside: a sphere partly under the panel's edge catches on it, and
+    pulled on up it drags the body's corner down onto the feet beside it (PyBullet
+    random-7-00095: 46.9 N on ML over its 42.5 N limit). A foot whose load reads below minus
+    the contact force is caught (-5.6 N there, 2 mm up from the bottom): it goes back down a
+    little and steps away the way the catch bends it before it rises again."""
+    r = w.robot
+    m = r.desc.motion
+    dt, tries = r.desc.control_period, 0
+    while r.feet[index, 2] < rim_z:
+        if r.loads[index] < -m.contact_force and tries < CAUGHT_TRIES:
+            tries += 1
+            here = r.feet[index].copy()
+            bend = r.feet_measured[index, :2] - here[:2]
+            down = here - np.array([0.0, 0.0, CAUGHT_DROP])
+            away = down.copy()
+            gap = float(np.linalg.norm(bend))
+            if gap > 0.0:
+                away[:2] += bend * (CAUGHT_STEP / gap)
+            yield from w.move_foot(index, np.array([here, down, away]), m.unload_speed)
+            continue
+        r.set_foot(index, r.feet[index] + np.array([0.0, 0.0, m.unload_speed * dt]))
+        t = r.time
+        yield
+        dt = max(r.time - t, 0.0)
     return Status.SUCCESS
 
 

@@ -4,6 +4,7 @@ tick, what it writes to the blackboard and the ledger, where it leaves the robot
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -467,11 +468,13 @@ def test_region_probe_rejects_a_foothold_on_a_patch_edge_by_its_lead_spot(ready_
     assert truth.fell is None
 
 
-def lifted_out_of_a_hole(ready_to_probe, tmp_path, push: np.ndarray) -> tuple[Robot, list[Sample]]:
+def lifted_out_of_a_hole(
+    ready_to_probe, tmp_path, push: np.ndarray, catch: Callable[[Robot, int], None] | None = None
+) -> tuple[Robot, list[Sample]]:
     """FR's lead spot breaks a foam patch and the foot is lifted out of the hole; while the
     foot is below the surface its sensed position sits `push` (m, xy) off its command, as a
-    leg pressed on the hole's wall bends. The robot, and its FR foot tick by tick from the
-    push's end."""
+    leg pressed on the hole's wall bends, and `catch` may change what it senses further. The
+    robot, and its FR foot tick by tick from the push's end."""
     robot, ledger, _ = ready_to_probe("flat")
     target_x = float(ledger.primary_target("FR", robot.feet_xy())[0])
     robot, _, _ = ready_to_probe(behind_patch(tmp_path, target_x - 0.06, target_x + 0.05))
@@ -481,6 +484,8 @@ def lifted_out_of_a_hole(ready_to_probe, tmp_path, push: np.ndarray) -> tuple[Ro
         s = sense(*args, **kwargs)
         if robot.feet[i, 2] < 0.0:
             robot.feet_measured[i, :2] = robot.feet[i, :2] + push
+            if catch is not None:
+                catch(robot, i)
         return s
 
     robot.sense = bent
@@ -501,16 +506,63 @@ def test_a_foot_pushed_sideways_in_a_hole_gives_way_before_it_is_lifted(ready_to
     m = robot.desc.motion
     step = m.unload_speed * robot.desc.control_period  # m in one period
     start = log[0].foot
-    away = [s for s in log if s.foot[2] <= start[2] + 1e-9]  # before the foot rises at all
-    moved = away[-1].foot[:2] - start[:2]
     gap = float(np.linalg.norm(push))
-    np.testing.assert_allclose(moved, push * (1 + 0.005 / gap), atol=1e-9)
+    yielded = start[:2] + push * (1 + 0.005 / gap)
+    away = [s for s in log if s.foot[2] <= start[2] + 1e-9]  # before the foot rises at all
     steps = [np.linalg.norm(b.foot[:2] - a.foot[:2]) for a, b in itertools.pairwise(away)]
     assert max(steps) <= step * (1 + 1e-9)
-    # then straight up out of the hole, to the probe clearance, before it moves over
+    # then straight up out of the hole, to the probe clearance, before it moves over; up to
+    # the hole's rim at the unload speed, feeling for an edge above it
     top = m.probe_clearance - 1e-9
     rising = [s for s in log if start[2] + 1e-9 < s.foot[2] < top]
-    assert rising and all(np.allclose(s.foot[:2], away[-1].foot[:2]) for s in rising)
+    assert rising and all(np.allclose(s.foot[:2], yielded, atol=1e-9) for s in rising)
+    in_hole = [s.foot[2] for s in rising if s.foot[2] <= 0.0]
+    assert len(in_hole) > 30
+    np.testing.assert_allclose(np.diff(in_hole), step, rtol=1e-6)
+
+
+def test_a_foot_caught_under_an_edge_backs_down_and_steps_away_before_it_rises_on(
+    ready_to_probe, tmp_path
+):
+    """PyBullet random-7-00095: the foot, given way towards a panel's edge at the bottom of
+    the hole, caught on the panel's underside 2 mm up (-5.6 N sensed, the leg bent 0.8 mm
+    away from the edge); pulled on up at the foot speed it put 46.9 N on ML, over its 42.5 N
+    limit. Now it stops, goes 3 mm back down, steps 5 mm the way the catch bends it, and
+    rises from there."""
+    push = np.array([0.003, 0.004])  # bent towards the edge at the bottom
+    bend = np.array([-0.0003, -0.0004])  # caught: bent away from it, and pulled down
+    seen: dict[str, np.ndarray] = {}
+
+    def under_the_edge(robot: Robot, i: int) -> None:
+        foot = robot.feet[i]
+        seen.setdefault("spot", foot[:2].copy())
+        seen["bottom"] = min(seen.get("bottom", foot[2]), foot[2])
+        yielded = seen["spot"] + push * (1 + 0.005 / np.linalg.norm(push))
+        if np.allclose(foot[:2], yielded, atol=1e-9) and foot[2] > seen["bottom"] + 0.002:
+            robot.loads[i] = -5.6
+            robot.feet_measured[i, :2] = foot[:2] + bend
+
+    robot, log = lifted_out_of_a_hole(ready_to_probe, tmp_path, push, under_the_edge)
+    step = robot.desc.motion.unload_speed * robot.desc.control_period
+    feet = np.array([s.foot for s in log])
+    bottom = feet[0, 2]
+    yielded = feet[0, :2] + push * (1 + 0.005 / np.linalg.norm(push))
+    at_yield = feet[np.all(np.isclose(feet[:, :2], yielded, atol=1e-9), axis=1)]
+    # at the spot it gave way to: up just past the catch, then 3 mm back down
+    caught_at = at_yield[:, 2].max()
+    assert bottom + 0.002 < caught_at <= bottom + 0.002 + step + 1e-9
+    after = feet[int(np.argmax(feet[:, 2] >= caught_at)) :]
+    assert after[:, 2].min() == pytest.approx(caught_at - 0.003, abs=1e-9)
+    # then 5 mm the way the catch bent it, and from there straight up out of the hole
+    away = yielded + bend / np.linalg.norm(bend) * 0.005
+    at_away = feet[np.all(np.isclose(feet[:, :2], away, atol=1e-9), axis=1)]
+    assert caught_at - 0.003 < at_away[0, 2] <= caught_at - 0.003 + step + 1e-9
+    assert np.all(np.diff(at_away[:, 2]) >= -1e-12) and at_away[-1, 2] >= 0.0
+    # every move in the hole at the unload speed (a move's end and the next one's start may
+    # share a tick)
+    in_hole = feet[feet[:, 2] < 0.0]
+    moves = np.linalg.norm(np.diff(in_hole, axis=0), axis=1)
+    assert moves.max() <= step * np.sqrt(2.0)
 
 
 def test_a_foot_in_a_hole_where_commanded_goes_straight_up(ready_to_probe, tmp_path):

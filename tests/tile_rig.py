@@ -29,9 +29,10 @@ def tile_testbed(
     strength: float | None = None,
     material: str = "styrofoam",
     extra: str = "",
+    y: float = FR_Y,
 ) -> Testbed:
     """Flat wood, the start 0.42 m in, with an 8 x 8 cm tile of `material` centred at
-    (`x`, -0.3) (under FR's start foot by default), of `strength` N if given; `extra` TOML
+    (`x`, `y`) (under FR's start foot by default), of `strength` N if given; `extra` TOML
     after it."""
     strength_line = "" if strength is None else f"strength_n = {strength}\n"
     path = tmp_path / "tile.toml"
@@ -47,7 +48,7 @@ goal_x = 0.95
 [[region]]
 name = "tile"
 x = {x}
-y = {FR_Y}
+y = {y}
 size_x = 0.08
 size_y = 0.08
 material = "{material}"
