@@ -185,8 +185,11 @@ def test_a_client_polls_a_walk_on_the_servo_backend() -> None:
     with emulator() as (_, path):
         made: list[ServoBackend] = []
 
+        # the bus margin for a busy machine (the CLI's advice against the emulator): this
+        # test is about the Groot2 server beside a servo walk, not the bus's timing, and with
+        # the 10 ms default a loaded machine let a group read time out twice
         def factory(_testbed: object) -> ServoBackend:
-            made.append(ServoBackend(path, **QUICK))
+            made.append(ServoBackend(path, timeout_margin=0.05, **QUICK))
             return made[0]
 
         port = free_ports()
