@@ -20,7 +20,7 @@ over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoe
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -202,9 +202,21 @@ def unload(w: Walker, index: int) -> Task:
     PyBullet: 50 N on a foot the model gives 40, over its foothold's 48 N limit)."""
     r = w.robot
     m = r.desc.motion
-    z0, dt = float(r.feet[index, 2]), r.desc.control_period
-    while r.loads[index] >= m.contact_force and r.feet[index, 2] - z0 < m.probe_depth:
-        r.set_foot(index, r.feet[index] + np.array([0.0, 0.0, m.unload_speed * dt]))
+    z0 = float(r.feet[index, 2])
+
+    def loaded() -> bool:
+        return bool(r.loads[index] >= m.contact_force and r.feet[index, 2] - z0 < m.probe_depth)
+
+    yield from rise_slowly(w, index, loaded)
+    return Status.SUCCESS
+
+
+def rise_slowly(w: Walker, index: int, going: Callable[[], bool]) -> Task:
+    """Raise a foot at the unload speed, a control period a step, for as long as `going()`."""
+    r = w.robot
+    dt = r.desc.control_period
+    while going():
+        r.set_foot(index, r.feet[index] + np.array([0.0, 0.0, r.desc.motion.unload_speed * dt]))
         t = r.time
         yield
         dt = max(r.time - t, 0.0)  # the backend's own period, which may differ from the nominal
@@ -271,23 +283,23 @@ def rise_by_the_wall(w: Walker, index: int, rim_z: float) -> Task:
     little and steps away the way the catch bends it before it rises again."""
     r = w.robot
     m = r.desc.motion
-    dt, tries = r.desc.control_period, 0
-    while r.feet[index, 2] < rim_z:
-        if r.loads[index] < -m.contact_force and tries < CAUGHT_TRIES:
-            tries += 1
-            here = r.feet[index].copy()
-            bend = r.feet_measured[index, :2] - here[:2]
-            down = here - np.array([0.0, 0.0, CAUGHT_DROP])
-            away = down.copy()
-            gap = float(np.linalg.norm(bend))
-            if gap > 0.0:
-                away[:2] += bend * (CAUGHT_STEP / gap)
-            yield from w.move_foot(index, np.array([here, down, away]), m.unload_speed)
-            continue
-        r.set_foot(index, r.feet[index] + np.array([0.0, 0.0, m.unload_speed * dt]))
-        t = r.time
-        yield
-        dt = max(r.time - t, 0.0)
+
+    def below_rim() -> bool:
+        return bool(r.feet[index, 2] < rim_z)
+
+    for _ in range(CAUGHT_TRIES):
+        yield from rise_slowly(w, index, lambda: below_rim() and r.loads[index] >= -m.contact_force)
+        if not below_rim():
+            return Status.SUCCESS
+        here = r.feet[index].copy()  # caught
+        bend = r.feet_measured[index, :2] - here[:2]
+        down = here - np.array([0.0, 0.0, CAUGHT_DROP])
+        away = down.copy()
+        gap = float(np.linalg.norm(bend))
+        if gap > 0.0:
+            away[:2] += bend * (CAUGHT_STEP / gap)
+        yield from w.move_foot(index, np.array([here, down, away]), m.unload_speed)
+    yield from rise_slowly(w, index, below_rim)
     return Status.SUCCESS
 
 
