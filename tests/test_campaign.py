@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -165,6 +166,90 @@ def test_a_campaign_started_again_skips_its_finished_runs(local_campaign: Path) 
         "campaign", "--terrains", "random:5:3", "--out", str(local_campaign), cwd=local_campaign
     )
     assert other.returncode == 2 and "holds another campaign" in other.stderr
+
+
+def test_a_campaign_walked_by_other_code_is_not_resumed(
+    local_campaign: Path, tmp_path: Path
+) -> None:
+    """campaign.json keeps the code that walked the runs; a campaign started again with other
+    code (an upgrade) refuses to mix the two, and --force walks it afresh."""
+    from bt_probe.files.code_fingerprint import code_identity
+
+    code = code_identity()
+    marker = json.loads((local_campaign / "campaign.json").read_text())
+    assert marker["code"] == code
+    assert all(
+        s["code"] == code["code"]
+        for s in json.loads((local_campaign / "sessions.json").read_text())
+    )
+    assert (
+        f"Walked by bt_probe {code['version']}, code {code['code']}."
+        in (local_campaign / "summary.md").read_text()
+    )
+    out = tmp_path / "c"
+    shutil.copytree(local_campaign, out)
+    marker["code"] = {"version": "0.1.0", "code": "0123456789ab"}
+    (out / "campaign.json").write_text(json.dumps(marker))
+    before = _results(out)
+    proc = bt_probe(*CAMPAIGN, "--workers", "2", "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"bt-probe: error: {out}: its runs were walked by other bt_probe code (0.1.0, code "
+        f"0123456789ab; this is {code['version']}, code {code['code']}); give --force to start "
+        "this one afresh there, or another --out"
+    ]
+    assert _results(out) == before  # nothing walked, nothing removed
+    # a campaign directory from before codes were recorded is just as unknown
+    del marker["code"]
+    (out / "campaign.json").write_text(json.dumps(marker))
+    proc = bt_probe(*CAMPAIGN, "--workers", "2", "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 2 and "other bt_probe code (not recorded;" in proc.stderr
+    proc = bt_probe(*CAMPAIGN, "--workers", "2", "--force", "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["walked_now"], summary["skipped_as_finished"]) == (4, 0)
+    assert json.loads((out / "campaign.json").read_text())["code"] == code
+
+
+def test_a_run_walked_by_a_worker_with_other_code_is_not_kept(tmp_path: Path) -> None:
+    """A worker whose install differs from the client's (a cluster half upgraded) has its
+    answer refused, as a failure of that run, and no run directory is written."""
+    from bt_probe.files.code_fingerprint import code_fingerprint
+    from bt_probe.run.campaign import CampaignProgress, _keep
+
+    failures: dict[str, str] = {}
+    progress = CampaignProgress(total=1, skipped=0)
+    answer = {"id": "t--kinematic", "result": {}, "record": {}, "code": "0123456789ab"}
+    task = {"id": "t--kinematic"}
+    _keep(tmp_path, task, None, answer, failures, progress)
+    assert failures == {
+        "t--kinematic": "its worker runs other bt_probe code (code 0123456789ab; this is code "
+        f"{code_fingerprint()}): not kept"
+    }
+    assert (progress.done, progress.failures) == (1, 1)
+    assert not (tmp_path / "t--kinematic").exists()
+
+
+def test_the_code_fingerprint_covers_the_walk_s_code_trees_and_model() -> None:
+    """Every installed file that decides a walk is in the fingerprint, under the name it has
+    inside the package (the same in an editable and a wheel install); caches are not."""
+    import bt_probe as bt_probe_package
+    from bt_probe.files.code_fingerprint import code_files, code_fingerprint, code_identity
+
+    files = code_files()
+    for name in (
+        "bt_probe/behaviours/probe_step.py",
+        "bt_probe/backends/pybullet_sim.py",
+        "bt_probe/trees/probe_walk.xml",
+        "bt_probe/data/robots/hexapod.toml",
+        "bt_probe/data/materials.toml",
+        "bt_probe/data/models/collapse_svm.skops",
+        "bt_probe/walk/gait.py",
+    ):
+        assert name in files and files[name].is_file(), name
+    assert not [n for n in files if "__pycache__" in n or n.endswith(".pyc")]
+    assert len(code_fingerprint()) == 12 and int(code_fingerprint(), 16) >= 0
+    assert code_identity() == {"version": bt_probe_package.__version__, "code": code_fingerprint()}
 
 
 def _free_port() -> int:

@@ -5,8 +5,10 @@ worker walks and returns the run's result, record and statuses as plain data, an
 process writes each run directory as it comes back (`DIR/runs/<terrain>--<backend>/`, with
 the terrain's testbed.toml beside result.json so that any run can be walked again by hand).
 A run whose directory holds a result.json is finished: a campaign started again in the same
-DIR skips it, so an interrupted campaign picks up where it stopped. At the end DIR gets
-summary.json, summary.md and the plots (outcomes.png, margins.png).
+DIR skips it, so an interrupted campaign picks up where it stopped, as long as the code is the
+same (campaign.json keeps the code's fingerprint, `bt_probe.files.code_fingerprint`; a worker
+running other code has its runs refused). At the end DIR gets summary.json, summary.md and
+the plots (outcomes.png, margins.png).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 
 from bt_probe.errors import check_stop
 from bt_probe.files import atomic
+from bt_probe.files.code_fingerprint import code_fingerprint, code_identity
 from bt_probe.files.toml_check import Table
 from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed_toml
 from bt_probe.run.engine import Engine, EngineSpec, TaskError
@@ -81,21 +84,36 @@ def open_campaign(out: Path, spec: CampaignSpec, force: bool = False) -> bool:
 
     marker = out / "campaign.json"
     wanted = json.loads(json.dumps(spec.describe()))
+    code = code_identity()
     if out.exists() and any(out.iterdir()):
         if not marker.is_file():
             raise RunError(
                 f"{out}: not empty and not a bt_probe campaign directory; choose another --out"
             )
-        if json.loads(marker.read_text(encoding="utf-8")) == wanted:
+        found = json.loads(marker.read_text(encoding="utf-8"))
+        walked_by = found.pop("code", None) if isinstance(found, dict) else None
+        if found == wanted and walked_by == code:
             return True
         if not force:
+            if found != wanted:
+                why = "holds another campaign (campaign.json differs)"
+            else:
+                why = (
+                    f"its runs were walked by other bt_probe code ({_code(walked_by)}; "
+                    f"this is {_code(code)})"
+                )
             raise RunError(
-                f"{out}: holds another campaign (campaign.json differs); give --force to start "
-                "this one afresh there, or another --out"
+                f"{out}: {why}; give --force to start this one afresh there, or another --out"
             )
         shutil.rmtree(out)
-    atomic.write_json(marker, wanted)
+    atomic.write_json(marker, {**wanted, "code": code})
     return False
+
+
+def _code(identity: Any) -> str:
+    if not isinstance(identity, dict):
+        return "not recorded"
+    return f"{identity.get('version', '?')}, code {identity.get('code', '?')}"
 
 
 def run_id(terrain: str, backend: str) -> str:
@@ -154,6 +172,7 @@ def walk_task(task: dict[str, Any]) -> dict[str, Any]:
         "result": result.to_dict(),
         "record": record,
         "task_wall_s": round(time.perf_counter() - t0, 3),
+        "code": code_fingerprint(),
     }
 
 
@@ -212,6 +231,7 @@ def run_campaign(
             {
                 "engine": used,
                 "workers": workers,
+                **code_identity(),
                 "walked": progress.done,
                 "skipped_as_finished": len(finished),
                 "wall_time_s": round(time.perf_counter() - t0, 2),
@@ -234,6 +254,12 @@ def _keep(
     progress: CampaignProgress,
 ) -> None:
     """A worker's answer for `task`: its run directory written whole, or its error noted."""
+    walked = not isinstance(answer, TaskError) and "error" not in answer
+    if walked and answer.get("code") != code_fingerprint():  # a worker's other install
+        answer = {
+            "error": f"its worker runs other bt_probe code (code {answer.get('code')}; "
+            f"this is code {code_fingerprint()}): not kept"
+        }
     if isinstance(answer, TaskError) or "error" in answer:
         failures[task["id"]] = str(answer) if isinstance(answer, TaskError) else answer["error"]
         progress.failures += 1
@@ -302,6 +328,7 @@ def summarise(
         by_backend[backend] = _aggregate(mine)
     summary = {
         "campaign": spec.describe(),
+        "code": code_identity(),
         "engine": last["engine"],
         "workers": last["workers"],
         "runs": len(tasks),
@@ -404,7 +431,8 @@ def _markdown(s: dict[str, Any]) -> list[str]:
         f"{s['wall_time_s']:.1f} s"
         + (f", {s['walks_per_minute']:.1f} walks per minute" if s["walks_per_minute"] else "")
         + "."
-        + _sessions_line(s),
+        + _sessions_line(s)
+        + f" Walked by bt_probe {_code(s['code'])}.",
         "",
         "| backend | runs | crossed | stopped | fell | timeout | fault | collapses detected / "
         "met | of them at the push | alerts | mean margin | min margin |",
