@@ -69,6 +69,24 @@ def test_random_terrains_keep_their_promises() -> None:
     assert set(counts) == set(range(p.max_patches + 1))  # 0 to k patches, each seen
 
 
+def test_patches_are_checked_for_overlap_as_the_file_gives_them() -> None:
+    """A patch is checked against the others with its centre and size rounded as its testbed
+    file gives them (0.1 mm): terrain 111 of this set drew two patches that touched, and
+    written rounded they overlapped by 0.05 mm, a testbed the loader refused ("overlaps
+    region[3]"), which stopped a campaign over the set before it began."""
+    mixed = ("styrofoam", "balsa", "peat", "thin_ice", "hard_ice", "sand", "gravel")
+    p = TerrainParameters(max_patches=8, materials=mixed)
+    for i in (110, 111, 112):
+        terrain = random_terrain(i, 12, p)  # parsed as a testbed: raised at 111 before
+        boxes = [r.bounds for r in terrain.testbed.regions]
+        assert len(boxes) == len(terrain.doc.get("region", []))
+        for j, a in enumerate(boxes):
+            for b in boxes[j + 1 :]:
+                assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])
+        for r in terrain.doc.get("region", []):  # what the file says is what was checked
+            assert all(round(r[k], 4) == r[k] for k in ("x", "y", "size_x", "size_y"))
+
+
 def test_a_terrain_depends_only_on_its_set_and_number() -> None:
     short = [t.doc for t in terrain_set("random:3:5")]
     long = [t.doc for t in terrain_set("random:6:5")]

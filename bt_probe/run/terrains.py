@@ -32,6 +32,9 @@ from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed
 from bt_probe.model.urdf import FOOT_RADIUS
 from bt_probe.walk.gait import initial_stance
 
+#: Decimal places of a patch's centre and size in the testbed file (0.1 mm).
+DECIMALS = 4
+
 
 @dataclass(frozen=True)
 class TerrainParameters:
@@ -108,7 +111,12 @@ def random_terrain(
                 continue
             cx = float(rng.uniform(ahead + sx / 2, p.length - sx / 2))
             cy = float(rng.uniform(-(p.width - sy) / 2, (p.width - sy) / 2))
+            # the patch as the file will say it: checked unrounded, two patches that only
+            # touched could overlap by a rounding once written, and the testbed be refused
+            cx, cy, sx, sy = (round(v, DECIMALS) for v in (cx, cy, sx, sy))
             box = (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
+            if box[2] > p.length or box[1] < -p.width / 2 or box[3] > p.width / 2:
+                continue  # rounded past the platform's edge
             if any(_overlap(box, other) for other in patches):
                 continue
             if any(_near(box, float(f[0]), float(f[1]), keep_out) for f in feet):
@@ -118,10 +126,10 @@ def random_terrain(
             regions.append(
                 {
                     "name": f"patch-{k}",
-                    "x": round(cx, 4),
-                    "y": round(cy, 4),
-                    "size_x": round(sx, 4),
-                    "size_y": round(sy, 4),
+                    "x": cx,
+                    "y": cy,
+                    "size_x": sx,
+                    "size_y": sy,
                     "material": material,
                 }
             )
