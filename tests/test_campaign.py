@@ -106,6 +106,24 @@ def test_terrain_command_writes_files_that_load(tmp_path: Path) -> None:
     assert again.returncode == 2 and "--force" in again.stderr
 
 
+def test_terrains_may_have_patches_of_ground_that_gives_but_holds(tmp_path: Path) -> None:
+    """--materials takes any material of the table, the soft ones that hold too (a check
+    that a walk does not take sand for a collapse); a name not in the table is one line."""
+    args = ("terrain", "random", "--n", "12", "--seed", "4", "--max-patches", "6")
+    proc = bt_probe(*args, "--materials", "sand,gravel,balsa", "--out", "t", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    regions = [r for t in terrain_set(str(tmp_path / "t")) for r in t.testbed.regions]
+    assert {r.material.name for r in regions} == {"sand", "gravel", "balsa"}
+    assert {r.material.name: r.material.collapsible for r in regions} == {
+        "sand": False, "gravel": False, "balsa": True
+    }  # fmt: skip
+    bad = bt_probe(*args, "--materials", "sand,mud", "--out", "u", cwd=tmp_path)
+    assert bad.returncode == 2 and not (tmp_path / "u").exists()
+    (line,) = bad.stderr.strip().splitlines()
+    assert line.startswith("bt-probe: error: --materials: no material 'mud' in the table (")
+    assert "sand" in line and "wood" in line
+
+
 def test_a_collapsible_region_under_a_start_foot_is_refused(tmp_path: Path) -> None:
     path = DATA / "unwalkable" / "region_under_start_foot.toml"
     proc = bt_probe("run", "--testbed", str(path), "--out", "r", cwd=tmp_path)

@@ -16,10 +16,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     d = TerrainParameters()
     p.description = (
-        "Write random testbeds: a wooden platform with 0 to --max-patches collapsible "
-        "patches of the materials table's collapsible materials, from --min-size to the "
-        "platform's width on a side, anywhere ahead of a random start stance, never under a "
-        "start foot and never overlapping (bt_probe.run.terrains)."
+        "Write random testbeds: a wooden platform with 0 to --max-patches patches of the "
+        "materials table's collapsible materials (or of --materials), from --min-size to "
+        "the platform's width on a side, anywhere ahead of a random start stance, never "
+        "under a start foot and never overlapping (bt_probe.run.terrains)."
     )
     sub = p.add_subparsers(dest="terrain_command", required=True, parser_class=type(p))
     r = sub.add_parser("random", help="random terrains as testbed TOML files")
@@ -33,7 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument(
         "--materials",
         default="",
-        help="patch materials, comma-separated (default: every collapsible one)",
+        help="patch materials, comma-separated, any of the materials table's (default: every "
+        "collapsible one); ground that gives but holds (sand, gravel, hard_ice) checks that "
+        "a walk does not take it for a collapse",
     )
 
 
@@ -48,9 +50,10 @@ def parameters(args: argparse.Namespace) -> object:
     kinds = tuple(m for m in args.materials.split(",") if m)
     table = load_materials()
     for m in kinds:
-        if m not in table or not table[m].collapsible:
-            able = ", ".join(sorted(n for n, x in table.items() if x.collapsible))
-            raise RunError(f"--materials: {m!r} is not a collapsible material ({able})")
+        if m not in table:
+            raise RunError(
+                f"--materials: no material {m!r} in the table ({', '.join(sorted(table))})"
+            )
     if args.max_patches < 0:
         raise RunError("--max-patches must be at least 0")
     if not 0.0 < args.min_size <= args.width:

@@ -47,7 +47,8 @@ class TerrainParameters:
         max_patches: each terrain has 0 to this many patches (uniformly many).
         min_size: the smallest patch side; the largest is the platform's width (sides are
             log-uniform in between).
-        materials: the patch materials (default: every collapsible one in the table).
+        materials: the patch materials (default: every collapsible one in the table; any
+            of the table's may be given, e.g. sand, which gives under a foot but holds).
         start_x: the range of the body's start along x (a start whose feet would not all
             stand on the platform, foot discs included, is drawn again).
         start_y: the largest start offset across (either side of the centre line).
