@@ -28,7 +28,13 @@ from bt_probe.errors import RunError
 from bt_probe.files.toml_check import Table
 from bt_probe.model.materials import Material, load_materials
 from bt_probe.model.robot_description import RobotDescription, load_robot
-from bt_probe.model.testbed import Testbed, load_testbed, parse_testbed, testbed_toml
+from bt_probe.model.testbed import (
+    TOLERANCE,
+    Testbed,
+    load_testbed,
+    parse_testbed,
+    testbed_toml,
+)
 from bt_probe.model.urdf import FOOT_RADIUS
 from bt_probe.walk.gait import initial_stance
 
@@ -102,7 +108,8 @@ def random_terrain(
     keep_out = FOOT_RADIUS + p.clearance
     ahead = float(feet[:, 0].max()) + keep_out
     n = int(rng.integers(0, p.max_patches + 1))
-    patches: list[tuple[float, float, float, float]] = []  # x0, y0, x1, y1
+    drawn: list[tuple[float, float, float, float]] = []  # x0, y0, x1, y1
+    written: list[tuple[float, float, float, float]] = []  # the same, as the file gives it
     regions = []
     for k in range(n):
         for _ in range(p.attempts):
@@ -112,17 +119,22 @@ def random_terrain(
                 continue
             cx = float(rng.uniform(ahead + sx / 2, p.length - sx / 2))
             cy = float(rng.uniform(-(p.width - sy) / 2, (p.width - sy) / 2))
-            # the patch as the file will say it: checked unrounded, two patches that only
-            # touched could overlap by a rounding once written, and the testbed be refused
-            cx, cy, sx, sy = (round(v, DECIMALS) for v in (cx, cy, sx, sy))
             box = (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
-            if box[2] > p.length or box[1] < -p.width / 2 or box[3] > p.width / 2:
-                continue  # rounded past the platform's edge
-            if any(_overlap(box, other) for other in patches):
+            if any(_overlap(box, other, 0.0) for other in drawn):
                 continue
             if any(_near(box, float(f[0]), float(f[1]), keep_out) for f in feet):
                 continue  # (ahead of the stance already; kept for other stances)
-            patches.append(box)
+            # and as the file will give it (to 0.1 mm): two patches that touched could
+            # overlap by a rounding, or one reach past the platform's edge, and the loader
+            # refuse the terrain (a terrain that loaded before this check is unchanged)
+            cx, cy, sx, sy = (round(v, DECIMALS) for v in (cx, cy, sx, sy))
+            box_in_file = (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
+            if not _on_platform(box_in_file, p.length, p.width) or any(
+                _overlap(box_in_file, other, TOLERANCE) for other in written
+            ):
+                continue
+            drawn.append(box)
+            written.append(box_in_file)
             material = kinds[int(rng.integers(0, len(kinds)))]
             regions.append(
                 {
@@ -174,8 +186,20 @@ def _start(
     )
 
 
-def _overlap(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
-    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+def _overlap(a: tuple[float, ...], b: tuple[float, ...], tolerance: float) -> bool:
+    """Whether two (x0, y0, x1, y1) boxes overlap by more than `tolerance` both ways (the
+    testbed loader's rule with its TOLERANCE)."""
+    dx = min(a[2], b[2]) - max(a[0], b[0])
+    dy = min(a[3], b[3]) - max(a[1], b[1])
+    return dx > tolerance and dy > tolerance
+
+
+def _on_platform(box: tuple[float, ...], length: float, width: float) -> bool:
+    return (
+        box[0] >= -TOLERANCE
+        and box[2] <= length + TOLERANCE
+        and (-width / 2 - TOLERANCE <= box[1] and box[3] <= width / 2 + TOLERANCE)
+    )
 
 
 def _near(box: tuple[float, ...], x: float, y: float, distance: float) -> bool:
