@@ -9,7 +9,8 @@ OUT    ?= runs/demo
 
 INSTALLED := build/installed
 
-.PHONY: venv sysdeps browser demo test lint format bench experiments campaigns clean installed lint-imports \
+.PHONY: venv sysdeps browser demo test lint format bench experiments campaigns campaigns-stress clean \
+	installed lint-imports \
 	typecheck docs test-pytrees-low
 
 $(STAMP): pyproject.toml
@@ -146,6 +147,21 @@ campaigns: venv
 	$(VENV)/bin/bt-probe campaign paper_walk --terrains random:1000:7 --backend kinematic --workers $(WORKERS) --reports failed --out runs/campaigns/random-kinematic-paper_walk
 	$(VENV)/bin/bt-probe campaign probe_walk --terrains random:100:7 --backend pybullet --workers $(WORKERS) --reports failed --out runs/campaigns/random-pybullet
 	$(VENV)/bin/bt-probe campaign paper_walk --terrains random:100:7 --backend pybullet --workers $(WORKERS) --reports failed --out runs/campaigns/random-pybullet-paper_walk
+
+# Terrains of other kinds than random:N:7 (docs/experiments/random.md, "Other terrains"):
+# crowded (up to 12 patches, sides from 2 cm), and mixed (up to 8 patches, ground that gives
+# but holds among the collapsible kinds). `--n 100` is the first 100 of the same set.
+STRESS = runs/campaigns/stress
+MIXED = styrofoam,balsa,peat,thin_ice,hard_ice,sand,gravel
+campaigns-stress: venv
+	$(VENV)/bin/bt-probe terrain random --n 300 --seed 11 --max-patches 12 --min-size 0.02 --force --out $(STRESS)/crowded
+	$(VENV)/bin/bt-probe terrain random --n 100 --seed 11 --max-patches 12 --min-size 0.02 --force --out $(STRESS)/crowded100
+	$(VENV)/bin/bt-probe terrain random --n 200 --seed 12 --max-patches 8 --materials $(MIXED) --force --out $(STRESS)/mixed
+	for tree in probe_walk paper_walk; do \
+	  $(VENV)/bin/bt-probe campaign $$tree --terrains $(STRESS)/crowded --workers $(WORKERS) --reports failed --out $(STRESS)/crowded-kinematic-$$tree && \
+	  $(VENV)/bin/bt-probe campaign $$tree --terrains $(STRESS)/mixed --workers $(WORKERS) --reports failed --out $(STRESS)/mixed-kinematic-$$tree && \
+	  $(VENV)/bin/bt-probe campaign $$tree --terrains $(STRESS)/crowded100 --backend pybullet --workers $(WORKERS) --reports failed --out $(STRESS)/crowded-pybullet-$$tree || exit 1; \
+	done
 
 # The release: sdist and wheel in dist/. `python -m build` builds the wheel from the sdist, in
 # an isolated environment of its own (setuptools from the package index), so a file the sdist

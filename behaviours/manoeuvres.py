@@ -10,7 +10,7 @@ import it when a walk first runs, not when a tree is loaded, drawn or validated.
 
 from __future__ import annotations
 
-from collections.abc import Generator, Iterable
+from collections.abc import Callable, Generator, Iterable
 
 import numpy as np
 from py_trees.common import Status
@@ -119,9 +119,42 @@ class Walker:
                 return Status.SUCCESS
             yield
 
-    def swing(self, index: int, target: np.ndarray) -> Task:
-        """Lift foot `index` off the ground, carry it over `target` and set it down there."""
+    def rise_slowly(self, index: int, going: Callable[[], bool]) -> Task:
+        """Raise a foot at the unload speed, a control period a step, for as long as
+        `going()`."""
         r = self.robot
+        dt = r.desc.control_period
+        while going():
+            step = np.array([0.0, 0.0, r.desc.motion.unload_speed * dt])
+            r.set_foot(index, r.feet[index] + step)
+            t = r.time
+            yield
+            dt = max(r.time - t, 0.0)  # the backend's own period, which may differ
+        return Status.SUCCESS
+
+    def unload(self, index: int) -> Task:
+        """Raise foot `index` at the unload speed until it carries less than the contact
+        force (at most the probe depth): a loaded foot lifted at swing speed drops the body
+        onto the other feet, and that jolt loads them past what the force model gives them
+        (seen on PyBullet: 50 N on a foot the model gives 40, over its foothold's 48 N
+        limit)."""
+        r = self.robot
+        m = r.desc.motion
+        z0 = float(r.feet[index, 2])
+
+        def loaded() -> bool:
+            rise = r.feet[index, 2] - z0
+            return bool(r.loads[index] >= m.contact_force and rise < m.probe_depth)
+
+        yield from self.rise_slowly(index, loaded)
+        return Status.SUCCESS
+
+    def swing(self, index: int, target: np.ndarray) -> Task:
+        """Lift foot `index` off the ground, carry it over `target` and set it down there;
+        with the robot's `motion.unload_before_swing`, unloaded first."""
+        r = self.robot
+        if r.desc.motion.unload_before_swing:
+            yield from self.unload(index)
         r.stance[index] = False
         yield from self.move_foot(
             index, swing_path(r.feet[index].copy(), target, r.desc.gait.swing_height)

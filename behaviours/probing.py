@@ -11,8 +11,8 @@ compose the same pieces rather than copy or subclass it:
    profile.
 5. `decide`: the detector's decision, and whether the push tested the foothold at all.
 6. `stand_on` or `lift_clear`: put weight on a foothold that held, or lift off one that did
-   not (and, lifted, on to wait over the next spot of a region-aware probe); `unload` first
-   takes the push's load off the foot slowly.
+   not (and, lifted, on to wait over the next spot of a region-aware probe); `Walker.unload`
+   first takes the push's load off the foot slowly.
 
 `probe_record` turns a probe into the `ProbeRecord` the run keeps. Every move is a generator
 over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoeuvres`.
@@ -20,7 +20,7 @@ over a `Walker` (one yield per control period), as in `bt_probe.behaviours.manoe
 
 from __future__ import annotations
 
-from collections.abc import Callable, Generator
+from collections.abc import Generator
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -195,34 +195,6 @@ def stand_on(w: Walker, index: int, point: np.ndarray) -> Task:
     return Status.SUCCESS
 
 
-def unload(w: Walker, index: int) -> Task:
-    """Raise the probing foot at the unload speed until it carries less than the contact force
-    (at most the probe depth): a loaded foot lifted at swing speed drops the body onto the
-    other feet, and that jolt loads them past what the force model gives them (seen on
-    PyBullet: 50 N on a foot the model gives 40, over its foothold's 48 N limit)."""
-    r = w.robot
-    m = r.desc.motion
-    z0 = float(r.feet[index, 2])
-
-    def loaded() -> bool:
-        return bool(r.loads[index] >= m.contact_force and r.feet[index, 2] - z0 < m.probe_depth)
-
-    yield from rise_slowly(w, index, loaded)
-    return Status.SUCCESS
-
-
-def rise_slowly(w: Walker, index: int, going: Callable[[], bool]) -> Task:
-    """Raise a foot at the unload speed, a control period a step, for as long as `going()`."""
-    r = w.robot
-    dt = r.desc.control_period
-    while going():
-        r.set_foot(index, r.feet[index] + np.array([0.0, 0.0, r.desc.motion.unload_speed * dt]))
-        t = r.time
-        yield
-        dt = max(r.time - t, 0.0)  # the backend's own period, which may differ from the nominal
-    return Status.SUCCESS
-
-
 def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
     """Lift the probing foot back up over `point`, off a foothold that did not hold: a foot
     down in a hole first gives way sideways (`yield_sideways`), is unloaded gently and rises
@@ -232,7 +204,7 @@ def lift_clear(w: Walker, index: int, point: np.ndarray) -> Task:
     in_hole = bool(r.feet[index, 2] < point[2])
     if in_hole:
         yield from yield_sideways(w, index)
-    yield from unload(w, index)
+    yield from w.unload(index)
     if in_hole:
         yield from rise_by_the_wall(w, index, float(point[2]))
     here, over = r.feet[index].copy(), above(w, point)
@@ -288,7 +260,7 @@ def rise_by_the_wall(w: Walker, index: int, rim_z: float) -> Task:
         return bool(r.feet[index, 2] < rim_z)
 
     for _ in range(CAUGHT_TRIES):
-        yield from rise_slowly(w, index, lambda: below_rim() and r.loads[index] >= -m.contact_force)
+        yield from w.rise_slowly(index, lambda: below_rim() and r.loads[index] >= -m.contact_force)
         if not below_rim():
             return Status.SUCCESS
         here = r.feet[index].copy()  # caught
@@ -299,7 +271,7 @@ def rise_by_the_wall(w: Walker, index: int, rim_z: float) -> Task:
         if gap > 0.0:
             away[:2] += bend * (CAUGHT_STEP / gap)
         yield from w.move_foot(index, np.array([here, down, away]), m.unload_speed)
-    yield from rise_slowly(w, index, below_rim)
+    yield from w.rise_slowly(index, below_rim)
     return Status.SUCCESS
 
 
@@ -309,7 +281,7 @@ def respot(w: Walker, index: int, point: np.ndarray, touched_z: float) -> Task:
     of `touched_z` (where it last touched the ground) and the next spot's ground. The push
     then starts its slow descent a few millimetres over the ground the foot has just found,
     not a whole probe clearance above it (half a second of descent per spot)."""
-    yield from unload(w, index)
+    yield from w.unload(index)
     r = w.robot
     here = r.feet[index].copy()
     z = max(touched_z, float(point[2])) + r.desc.motion.respot_clearance

@@ -229,6 +229,46 @@ def test_non_probe_step_follower(kinematic_robot, ticker):
     assert all(np.allclose(s.body, lifted[0].body) for s in lifted)
 
 
+@pytest.mark.parametrize("unload_first", [True, False])
+def test_a_stepping_foot_is_unloaded_before_it_swings_where_the_robot_says_so(
+    kinematic_robot, ticker, unload_first
+):
+    """With `motion.unload_before_swing` the foot, still in stance, rises at the unload speed
+    until it carries less than the contact force, and only then swings; as shipped it is
+    swung up at once with its load on it (a PyBullet back foot lifted so rocked the body onto
+    the front feet: random-7-00097, 3 force-limit alerts, none with the option)."""
+    robot, ledger, _ = kinematic_robot
+    assert robot.desc.motion.unload_before_swing is False  # the shipped hexapod
+    motion = replace(robot.desc.motion, unload_before_swing=unload_first)
+    robot.desc = replace(robot.desc, motion=motion)
+    m, period = robot.desc.motion, robot.desc.control_period
+    leg = "BR"
+    i = robot.index(leg)
+    log: list[Sample] = []
+    t = ticker(NonProbeStep(leg=leg))
+    t.run(3000, each=record(i, log))
+    assert_running_then(t, Status.SUCCESS)
+    assert_margin_positive_every_tick(t)
+    assert ledger.on[leg] is not None and robot.stance[i]
+
+    first_lifted = next(k for k, s in enumerate(log) if not s.stance)
+    in_stance = log[:first_lifted]
+    raised = [
+        (b.foot[2] - a.foot[2], a.load)
+        for a, b in itertools.pairwise(in_stance)
+        if b.foot[2] > a.foot[2] + 1e-12
+    ]
+    if unload_first:
+        assert len(raised) >= 3, raised  # some periods of rise, each at the unload speed
+        assert all(dz <= m.unload_speed * period * (1 + 1e-9) for dz, _ in raised)
+        assert all(load >= m.contact_force for _, load in raised)
+        assert in_stance[-1].load < m.contact_force <= in_stance[0].load
+        assert log[first_lifted].load < m.contact_force
+    else:
+        assert raised == []  # nothing rises in stance
+        assert in_stance[-1].load > 4 * m.contact_force  # swung up with its load (10 N) on it
+
+
 def test_non_probe_step_front_leg_steps_untested(ready_to_probe):
     robot, ledger, _ = ready_to_probe("flat")
     target = ledger.primary_target("FR", robot.feet_xy())

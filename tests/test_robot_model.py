@@ -108,6 +108,9 @@ def test_load_by_path_and_defaults() -> None:
     assert robot.motion.spot_speed is None
     assert robot.motion.spot_push_speed == robot.motion.probe_speed
     assert load_robot("hexapod").motion.spot_speed is None  # shipped: spots at probe_speed
+    # a stepping foot swings up at once, as shipped (unloading it first is the robot's choice)
+    assert robot.motion.unload_before_swing is False
+    assert load_robot("hexapod").motion.unload_before_swing is False
 
 
 def test_unknown_robot_name() -> None:
@@ -139,6 +142,7 @@ BROKEN = [
     ("negative_mass", "leg[1].joint[0].mass", "must be > 0"),
     ("zero_width", "body.width", "must be > 0"),
     ("spot_speed", "motion.spot_speed", "must be > 0"),
+    ("unload_before_swing", "motion.unload_before_swing", "expected true or false"),
     ("mass_mismatch", "mass", "must equal body.mass + all link masses"),
     ("bad_axis", "leg[0].joint[0].axis", "must be one of yaw, roll, pitch"),
     ("bad_stance", "gait.stance", "must be one of"),

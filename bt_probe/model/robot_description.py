@@ -177,6 +177,9 @@ class MotionSpec:
     #: m/s, push speed on the spots of a region-aware probe other than the point itself
     #: (None: `probe_speed`, as every push of the paper's walk)
     spot_speed: float | None = None
+    #: Raise a foot at `unload_speed` until it carries less than `contact_force` before it
+    #: swings (every step, the probing foot's lift-off too); False: swung up at once
+    unload_before_swing: bool = False
 
     @property
     def spot_push_speed(self) -> float:
@@ -483,6 +486,7 @@ def _parse_motion(t: Table) -> MotionSpec:
         unload_speed=t.number("unload_speed", 0.05, positive=True),
         respot_clearance=t.number("respot_clearance", 0.003, positive=True, max=0.05),
         spot_speed=t.number("spot_speed", positive=True) if t.has("spot_speed") else None,
+        unload_before_swing=t.boolean("unload_before_swing", False),
     )
     t.reject_unknown()
     return motion
