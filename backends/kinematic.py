@@ -51,6 +51,7 @@ class KinematicBackend:
 
     name = "kinematic"
     link_weights = False  # the model's torques are the feet's loads alone
+    exact_forces = True  # no sensing noise: the torques are the model's
     OPTIONS: ClassVar[tuple[BackendOption, ...]] = ()
     CAPABILITIES: ClassVar[frozenset[Capability]] = frozenset(
         {Capability.GROUND_TRUTH, Capability.SNAPSHOT, Capability.REGION_MATERIAL}

@@ -219,6 +219,7 @@ class PyBulletBackend:
     name = "pybullet"
     #: The sensed torques include the legs' own weights: a physical backend.
     link_weights = True
+    exact_forces = True  # the joint motors' torques, as the simulator computes them
     OPTIONS: ClassVar[tuple[BackendOption, ...]] = (
         BackendOption("gui", bool, False, "show the simulation in PyBullet's window"),
     )

@@ -129,7 +129,7 @@ def push(
     from where the foot first touched (`ProbeProfile.contact_z`; None if it never did)."""
     r = w.robot
     m = r.desc.motion
-    profile = ProbeProfile()
+    profile = ProbeProfile(noise=r.force_noise)
     contact_z: float | None = None
     bottom = point[2] - m.probe_depth
     t_hold: float | None = None

@@ -465,6 +465,38 @@ def test_a_foot_landing_at_the_spot_speed_bounces_without_giving_way() -> None:
     assert gave_way(profile(late[: len(force)]))
 
 
+def test_a_push_sensed_with_noise_is_decided_by_what_the_noise_cannot_make(shipped) -> None:
+    """A real robot senses the foot's force with noise (its servos' currents; the SVM is
+    trained on features with up to 1.5 N of it). Kinematic probes of the paper's seven
+    surfaces, each force sample given seeded Gaussian noise: with the noise declared
+    (`ProbeProfile.noise`, the robot file's `control.force_noise`) every probe is decided
+    as the ground truth says; with it not declared, chance falls from one sample to the
+    next read as a give-way and sound ground is rejected."""
+    from dataclasses import replace
+
+    from bt_probe.behaviours.probing import decide
+    from bt_probe.run.probe_generation import Prober
+
+    plan = sample_plan(28, seed=21)
+    with Prober("kinematic") as prober:
+        pushed = [(p, *prober.push(p)) for p in plan]
+    assert {p.material for p, _, _ in pushed} == set(PAPER_MATERIALS)
+    assert 0 < sum(c for _, _, c in pushed) < len(pushed)
+    rng = np.random.default_rng(4)
+    rejected_sound = 0
+    for sigma in (0.5, 1.0, 1.5):
+        for p, profile, collapsed in pushed:
+            assert profile.noise == 0.0  # the kinematic robot senses exactly
+            force = list(np.asarray(profile.force) + rng.normal(0.0, sigma, len(profile.force)))
+            noisy = replace(profile, force=force, noise=sigma)
+            verdict = decide(shipped, noisy, p.target_force, 0.5)
+            assert (verdict.outcome == "collapsed") == collapsed, (p, sigma, verdict)
+            if not collapsed and sigma == 1.0:
+                bare = decide(shipped, replace(noisy, noise=0.0), p.target_force, 0.5)
+                rejected_sound += bare.outcome == "collapsed"
+    assert rejected_sound >= 8  # of 17 sound probes (16 here): the bare rule under 1 N of noise
+
+
 def test_give_way_holds_for_every_shipped_sound_probe_it_can_see() -> None:
     """No sound probe of a kinematic walk on flat ground gives way (PyBullet's walks are
     checked by the PyBullet tests)."""

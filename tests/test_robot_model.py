@@ -108,6 +108,9 @@ def test_load_by_path_and_defaults() -> None:
     assert robot.motion.spot_speed is None
     assert robot.motion.spot_push_speed == robot.motion.probe_speed
     assert load_robot("hexapod").motion.spot_speed is None  # shipped: spots at probe_speed
+    # the servos' force noise: none unless the file says (the hexapod: 1.5 N)
+    assert robot.force_noise == 0.0
+    assert load_robot("hexapod").force_noise == pytest.approx(1.5)
     # a stepping foot swings up at once, as shipped (unloading it first is the robot's choice)
     assert robot.motion.unload_before_swing is False
     assert load_robot("hexapod").motion.unload_before_swing is False
@@ -143,6 +146,7 @@ BROKEN = [
     ("zero_width", "body.width", "must be > 0"),
     ("spot_speed", "motion.spot_speed", "must be > 0"),
     ("unload_before_swing", "motion.unload_before_swing", "expected true or false"),
+    ("force_noise", "control.force_noise", "must be >= 0"),
     ("mass_mismatch", "mass", "must equal body.mass + all link masses"),
     ("bad_axis", "leg[0].joint[0].axis", "must be one of yaw, roll, pitch"),
     ("bad_stance", "gait.stance", "must be one of"),
@@ -182,3 +186,26 @@ def test_every_broken_file_is_covered() -> None:
 def test_minimal_base_is_valid() -> None:
     """The broken files are the minimal robot plus one mistake, so the base must load."""
     assert load_robot(DATA / "minimal.toml").leg_names == ("A", "B", "C")
+
+
+def test_the_force_noise_holds_where_the_backend_does_not_sense_exactly() -> None:
+    """The simulators' torques carry no sensing noise (`exact_forces`): their pushes are
+    judged as exact whatever the robot file says; any other backend (the servos, a plugin)
+    has the file's `control.force_noise`."""
+    from bt_probe.backends.kinematic import KinematicBackend
+    from bt_probe.backends.pybullet_sim import PyBulletBackend
+    from bt_probe.backends.servo import ServoBackend
+    from bt_probe.robot.facade import Robot
+
+    desc = load_robot("hexapod")
+    assert desc.force_noise == pytest.approx(1.5)
+    assert KinematicBackend.exact_forces and PyBulletBackend.exact_forces
+    assert not getattr(ServoBackend, "exact_forces", False)
+
+    class Plugin:  # a backend that says nothing about its sensing
+        link_weights = False
+
+    from bt_probe.model.testbed import load_testbed
+
+    assert Robot(desc, KinematicBackend(load_testbed("flat"))).force_noise == 0.0
+    assert Robot(desc, Plugin()).force_noise == pytest.approx(1.5)  # type: ignore[arg-type]

@@ -18,9 +18,19 @@ either of two things:
 On sound ground a push rises as long as the foot is driven down (PyBullet: one-sample dips of
 2 % at most), and nothing makes its force halve; it sags by about 6 % only once the foot
 stops, at the hold, which the second rule does not look at.
+
+A sensed force with noise (`ProbeProfile.noise`, N per sample: a real robot's servo
+currents) falls from one sample to the next by chance: with 1 N of noise the bare rules call
+a quarter of sound pushes given way. Each fall must then also be more than `NOISE_Z` times
+the noise of a difference of two samples (√2 · noise), so that chance alone almost never
+makes one (under 1e-6 a sample); a break smaller than that cannot be told from noise, and
+is left to the SVM, trained on features with noise. Exact sensing (the simulators) keeps
+the bare rules.
 """
 
 from __future__ import annotations
+
+import math
 
 from bt_probe.collapse.profile import ProbeProfile
 
@@ -38,6 +48,9 @@ PUSH_DROP_MIN_PEAK = 10.0
 #: (5 cm/s) bounces first (PyBullet, wood: a 5.4 % fall at 12.7 N two samples, 0.04 s, after
 #: the touch, which stopped a sound walk).
 PUSH_DROP_SETTLE = 0.1
+#: A fall counts only beyond this many standard deviations of a two-sample difference of the
+#: sensing noise (a Gaussian beyond 5 sigma: 3e-7 a sample).
+NOISE_Z = 5.0
 
 
 def gave_way(profile: ProbeProfile) -> bool:
@@ -46,8 +59,9 @@ def gave_way(profile: ProbeProfile) -> bool:
     pushing_until = profile.hold_start
     previous: float | None = None
     settled = profile.time[0] + PUSH_DROP_SETTLE if profile.time else 0.0
+    chance = NOISE_Z * math.sqrt(2.0) * profile.noise  # a fall noise alone may make (N)
     for t, f in zip(profile.time, profile.force, strict=True):
-        if peak >= GIVE_WAY_MIN_PEAK and f < GIVE_WAY_FRACTION * peak:
+        if peak >= GIVE_WAY_MIN_PEAK and f < GIVE_WAY_FRACTION * peak - chance:
             return True
         pushing = pushing_until is not None and t <= pushing_until
         if (
@@ -55,7 +69,7 @@ def gave_way(profile: ProbeProfile) -> bool:
             and t >= settled
             and previous is not None
             and peak >= PUSH_DROP_MIN_PEAK
-            and previous - f > PUSH_DROP_FRACTION * peak
+            and previous - f > max(PUSH_DROP_FRACTION * peak, chance)
         ):
             return True
         peak = max(peak, f)

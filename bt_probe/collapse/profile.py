@@ -16,13 +16,15 @@ class ProbeProfile:
     """Samples of one probe: time (s), vertical load on the probe foot (N), displacement (m,
     downward from `contact_z`, the foot's height when it first touched; None if it never did).
     `hold_start` is when the foot stopped being driven down (None: not known); samples up to
-    it were taken while the foot was still going down."""
+    it were taken while the foot was still going down. `noise` is the standard deviation of
+    one force sample's sensing noise (N; 0: sensed exactly, as in simulation)."""
 
     time: list[float] = field(default_factory=list)
     force: list[float] = field(default_factory=list)
     displacement: list[float] = field(default_factory=list)
     contact_z: float | None = None
     hold_start: float | None = None
+    noise: float = 0.0
 
     def add(self, t: float, force: float, displacement: float) -> None:
         self.time.append(t)

@@ -22,7 +22,7 @@ STANCES: tuple[str, ...] = ("symmetric", "asymmetric")
 _MASS_TOL = 1e-6
 
 _TOP_KEYS = ("name", "mass", "gravity", "body", "control", "stance", "gait", "motion", "leg")
-_CONTROL_KEYS = ("period",)
+_CONTROL_KEYS = ("period", "force_noise")
 _LEG_KEYS = ("name", "hip", "mount_yaw", "track_y", "probe", "reach", "joint")
 
 
@@ -201,6 +201,9 @@ class RobotDescription:
     motion: MotionSpec
     legs: tuple[LegSpec, ...]
     source: Path
+    #: N, the standard deviation of one sensed foot-force sample on the real robot (its
+    #: servos' current); backends that sense exactly (the simulators) ignore it
+    force_noise: float = 0.0
 
     @property
     def leg_names(self) -> tuple[str, ...]:
@@ -262,6 +265,7 @@ def _parse(root: Table, path: Path) -> RobotDescription:
     control = root.table("control", {})
     _known_keys(control, _CONTROL_KEYS)
     control_period = control.number("period", 0.02, positive=True)
+    force_noise = control.number("force_noise", 0.0, min=0.0)
     control.reject_unknown()
     stance = _parse_stance(root.table("stance"))
 
@@ -291,6 +295,7 @@ def _parse(root: Table, path: Path) -> RobotDescription:
         motion=motion,
         legs=legs,
         source=path,
+        force_noise=force_noise,
     )
 
 

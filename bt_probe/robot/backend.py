@@ -191,6 +191,8 @@ class Backend(Protocol):
     name: str
     #: Whether sensed joint torques include holding up the legs' own links (physical
     #: backends: the Robot then subtracts the gravity torques before estimating foot forces).
+    #: (Optional, not declared here: `exact_forces = True` says the torques carry no sensing
+    #: noise, as a simulator's; without it the robot file's `control.force_noise` holds.)
     link_weights: bool
     #: The settings this backend takes (become command-line flags).
     OPTIONS: ClassVar[tuple[BackendOption, ...]]

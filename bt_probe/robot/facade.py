@@ -47,6 +47,9 @@ class Robot:
         self.level = np.zeros(self.n)
         # A physical backend's joint torques also hold up the legs' own links.
         self._link_weights = bool(getattr(backend, "link_weights", False))
+        #: N, the noise of one sensed foot force: none where the backend senses exactly (a
+        #: simulator's `exact_forces`), else the robot file's `control.force_noise`
+        self.force_noise = 0.0 if getattr(backend, "exact_forces", False) else desc.force_noise
 
     # -- set-up and the control cycle -------------------------------------------------------
 
