@@ -275,16 +275,14 @@ def parse_testbed(root: Table, materials: Mapping[str, Material]) -> Testbed:
     for i, t in enumerate(region_tables):
         region = _region(i, t, materials)
         x0, y0, x1, y1 = region.bounds
-        off_x = x0 < -TOLERANCE or x1 > length + TOLERANCE
-        off_y = y0 < -half - TOLERANCE or y1 > half + TOLERANCE
-        if off_x or off_y:
+        if not box_on_platform(region.bounds, length, width):
             raise t.error(
                 None,
                 f"off the platform: spans x [{x0:g}, {x1:g}], y [{y0:g}, {y1:g}]; the platform "
                 f"is x [0, {length:g}], y [{-half:g}, {half:g}]",
             )
         for other in regions:
-            if _overlap(region.bounds, other.bounds):
+            if boxes_overlap(region.bounds, other.bounds):
                 raise t.error(
                     None,
                     f"overlaps region[{other.index}] ({other.name!r}): spans x [{x0:g}, {x1:g}],"
@@ -354,11 +352,24 @@ def _material(
     return materials[name]
 
 
-def _overlap(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
-    """Whether two (x0, y0, x1, y1) boxes share more than an edge (beyond TOLERANCE)."""
+def boxes_overlap(a: tuple[float, ...], b: tuple[float, ...], tolerance: float = TOLERANCE) -> bool:
+    """Whether two (x0, y0, x1, y1) boxes share more than an edge (beyond `tolerance`): the
+    rule a testbed's regions are held to."""
     dx = min(a[2], b[2]) - max(a[0], b[0])
     dy = min(a[3], b[3]) - max(a[1], b[1])
-    return dx > TOLERANCE and dy > TOLERANCE
+    return dx > tolerance and dy > tolerance
+
+
+def box_on_platform(box: tuple[float, ...], length: float, width: float) -> bool:
+    """Whether an (x0, y0, x1, y1) box lies on a platform of `length` x `width` (x from 0,
+    y centred), to TOLERANCE: the rule a testbed's regions are held to."""
+    half = width / 2
+    return (
+        box[0] >= -TOLERANCE
+        and box[2] <= length + TOLERANCE
+        and box[1] >= -half - TOLERANCE
+        and box[3] <= half + TOLERANCE
+    )
 
 
 def _points(points: Any) -> np.ndarray:
@@ -373,6 +384,8 @@ __all__ = [
     "TOLERANCE",
     "Region",
     "Testbed",
+    "box_on_platform",
+    "boxes_overlap",
     "load_testbed",
     "parse_testbed",
 ]

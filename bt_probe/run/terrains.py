@@ -29,8 +29,9 @@ from bt_probe.files.toml_check import Table
 from bt_probe.model.materials import Material, load_materials
 from bt_probe.model.robot_description import RobotDescription, load_robot
 from bt_probe.model.testbed import (
-    TOLERANCE,
     Testbed,
+    box_on_platform,
+    boxes_overlap,
     load_testbed,
     parse_testbed,
     testbed_toml,
@@ -120,7 +121,7 @@ def random_terrain(
             cx = float(rng.uniform(ahead + sx / 2, p.length - sx / 2))
             cy = float(rng.uniform(-(p.width - sy) / 2, (p.width - sy) / 2))
             box = (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
-            if any(_overlap(box, other, 0.0) for other in drawn):
+            if any(boxes_overlap(box, other, 0.0) for other in drawn):
                 continue
             if any(_near(box, float(f[0]), float(f[1]), keep_out) for f in feet):
                 continue  # (ahead of the stance already; kept for other stances)
@@ -129,8 +130,8 @@ def random_terrain(
             # refuse the terrain (a terrain that loaded before this check is unchanged)
             cx, cy, sx, sy = (round(v, DECIMALS) for v in (cx, cy, sx, sy))
             box_in_file = (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
-            if not _on_platform(box_in_file, p.length, p.width) or any(
-                _overlap(box_in_file, other, TOLERANCE) for other in written
+            if not box_on_platform(box_in_file, p.length, p.width) or any(
+                boxes_overlap(box_in_file, other) for other in written
             ):
                 continue
             drawn.append(box)
@@ -155,8 +156,8 @@ def random_terrain(
         "panel_width": p.panel_width,
         "height": p.height,
         "surface": "wood",
-        "start": {"x": round(x0, 4), "y": round(y0, 4), "yaw": round(yaw, 4)},
-        "goal_x": round(p.length - p.goal_margin, 4),
+        "start": {"x": round(x0, DECIMALS), "y": round(y0, DECIMALS), "yaw": round(yaw, DECIMALS)},
+        "goal_x": round(p.length - p.goal_margin, DECIMALS),
     }
     if regions:
         doc["region"] = regions
@@ -183,22 +184,6 @@ def _start(
         f"random terrain: no start within start_x {p.start_x}, start_y {p.start_y}, "
         f"start_yaw {p.start_yaw} keeps every start foot on a {p.length} x {p.width} m "
         "platform; widen the platform or move start_x"
-    )
-
-
-def _overlap(a: tuple[float, ...], b: tuple[float, ...], tolerance: float) -> bool:
-    """Whether two (x0, y0, x1, y1) boxes overlap by more than `tolerance` both ways (the
-    testbed loader's rule with its TOLERANCE)."""
-    dx = min(a[2], b[2]) - max(a[0], b[0])
-    dy = min(a[3], b[3]) - max(a[1], b[1])
-    return dx > tolerance and dy > tolerance
-
-
-def _on_platform(box: tuple[float, ...], length: float, width: float) -> bool:
-    return (
-        box[0] >= -TOLERANCE
-        and box[2] <= length + TOLERANCE
-        and (-width / 2 - TOLERANCE <= box[1] and box[3] <= width / 2 + TOLERANCE)
     )
 
 
