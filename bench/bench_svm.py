@@ -55,7 +55,7 @@ def main() -> dict:
     t_svm = per_call_us(svm.decide, profs, 30)
     t_rule = per_call_us(rule.decide, profs, 30)
     t_feat = per_call_us(lambda p: p.features(), profs, 30)
-    X = np.array([p.features() for p in profs])
+    X = svm.select(np.array([p.features() for p in profs]))
     t0 = time.perf_counter()
     for _ in range(20):
         svm.probability(np.repeat(X, 50, axis=0))

@@ -317,7 +317,8 @@ def test_probe_step_primary_on_flat(ready_to_probe):
     assert rec.leg == "FR" and rec.foothold == "primary"
     assert rec.collapsed is False
     assert (rec.x, rec.y) == pytest.approx(tuple(target), abs=1e-4)
-    fmax, d_at_max, d_end, f_end = rec.features
+    fmax, d_at_max, d_end, f_end, give_way = rec.features
+    assert give_way < 0.05  # sound ground: the force never fell back while pushing
     assert fmax > 20.0
     assert fmax >= f_end > 0.5 * fmax
     assert 0.0 < d_at_max <= d_end + 1e-9
@@ -721,7 +722,7 @@ def test_a_push_into_the_hole_a_collapse_left_is_a_collapse(ready_to_probe, tmp_
     assert (ahead.foothold, ahead.behind_m, ahead.outcome) == ("primary", lead, "held")
     assert (first.foothold, first.behind_m, first.outcome) == ("primary", 0.04, "collapsed")
     assert (second.foothold, second.behind_m, second.outcome) == ("alternative", lead, "collapsed")
-    assert second.features == [0.0, 0.0, 0.0, 0.0] and second.detector.endswith("+no-ground")
+    assert second.features == [0.0] * 5 and second.detector.endswith("+no-ground")
     assert len(robot.backend.truth().collapses) == 1  # the one patch, broken once
 
 

@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 
 from bt_probe.cli import common
+from bt_probe.collapse.dataset import EDGE_SHARE
+from bt_probe.collapse.features import DEFAULT_FEATURE_SET, FEATURE_SETS
 from bt_probe.files import atomic
 from bt_probe.robot.backend import Capability
 
@@ -59,6 +61,15 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
         help="push speed (default: the robot's motion.probe_speed; its spot_speed is what a "
         "region-aware probe pushes the spots around the point at)",
     )
+    d.add_argument(
+        "--edge-share",
+        type=_share,
+        default=None,
+        metavar="FRACTION",
+        help="share of probes pushed with the foot across the region's edge, where it gets "
+        f"partial support (default {EDGE_SHARE:g}; 0 makes the plan of datasets before edge "
+        "probes)",
+    )
     d.add_argument("--out", type=Path, required=True, help="CSV file; FILE.json beside it")
     common.add_engine_arguments(d)
     t = sub.add_parser("train", help="train the SVM on datasets; MODEL + MODEL card JSON")
@@ -70,6 +81,13 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
         help="probe CSV; give it again to train on several datasets together",
     )
     t.add_argument("--out", type=Path, required=True, help="model file (.skops)")
+    t.add_argument(
+        "--features",
+        choices=sorted(FEATURE_SETS),
+        default=DEFAULT_FEATURE_SET,
+        help="the features to train on: the paper's four, or those and give_way (partial "
+        f"support); default {DEFAULT_FEATURE_SET}",
+    )
     t.add_argument("--seed", type=int, default=0, help="random seed (recorded in the card)")
     e = sub.add_parser("evaluate", help="confusion matrix, feature scatter, leave-one-material-out")
     e.add_argument("--model", type=Path, help="model file (.skops); default: the shipped one")
@@ -101,10 +119,27 @@ def _dataset_command(args: argparse.Namespace) -> str:
             "--seed",
             str(args.seed),
             *(["--speed", f"{args.speed:g}"] if args.speed is not None else []),
+            "--edge-share",
+            f"{_edge_share(args):g}",
             "--out",
             str(args.out),
         ]
     )
+
+
+def _edge_share(args: argparse.Namespace) -> float:
+    return EDGE_SHARE if args.edge_share is None else float(args.edge_share)
+
+
+def _share(text: str) -> float:
+    """An argparse type: a number from 0 to 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be from 0 to 1, got {text}")
+    return value
 
 
 def _positive(text: str) -> float:
@@ -132,12 +167,12 @@ def _sha256(path: Path) -> str:
 def cmd_dataset(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from bt_probe.collapse.dataset import counts, sample_plan, write_dataset
+    from bt_probe.collapse.dataset import EDGE_INSETS, counts, sample_plan, write_dataset
     from bt_probe.files.resources import resolve
     from bt_probe.model.materials import default_materials_path
     from bt_probe.run.probe_generation import generate
 
-    plan = sample_plan(args.n, args.seed)
+    plan = sample_plan(args.n, args.seed, edge_share=_edge_share(args))
     # the inputs as they are when the probes start (the workers read them then)
     inputs = {
         "robot hexapod.toml": _sha256(resolve("robots", "hexapod")),
@@ -165,6 +200,12 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         "push_speed_m_s": args.speed if args.speed is not None else _probe_speed(),
         "collapsed": sum(r.collapsed for r in rows),
         "counts": counts(rows),
+        "edge_share": _edge_share(args),
+        "edge_probes": {
+            "probes": sum(r.params.edge_inset is not None for r in rows),
+            "collapsed": sum(r.collapsed and r.params.edge_inset is not None for r in rows),
+            "insets_m": list(EDGE_INSETS),
+        },
         "sha256": _sha256(path),
         "label": "ground truth: the backend's record of whether the region gave way",
         "inputs_sha256": inputs,
@@ -184,11 +225,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     from bt_probe.collapse.training import train
 
     data = [read_dataset(d) for d in args.data]
-    model, card = train(data, seed=args.seed)
+    model, card = train(data, seed=args.seed, feature_set=args.features)
     card["command"] = shlex.join(
         ["bt-probe", COMMAND, "train"]
         + [a for d in args.data for a in ("--data", str(d))]
-        + ["--out", str(args.out), "--seed", str(args.seed)]
+        + ["--out", str(args.out), "--seed", str(args.seed), "--features", args.features]
     )
     model_path, card_path = save(model, card, args.out)
     cv = card["cv_accuracy"]

@@ -1,5 +1,6 @@
 """Evaluating a collapse detector on a dataset: confusion matrix, feature scatter, and the
-leave-one-material-out table (what the detector does on a surface it has never seen).
+leave-one-material-out table (what the detector does on a surface it has never seen), each
+also for the dataset's edge probes alone (partial support: the foot across a region's edge).
 """
 
 from __future__ import annotations
@@ -10,43 +11,65 @@ from typing import Any
 import numpy as np
 
 from bt_probe.collapse.dataset import Dataset
-from bt_probe.collapse.features import FEATURE_NAMES
+from bt_probe.collapse.features import FEATURE_NAMES, PAPER_FEATURES, columns
 from bt_probe.collapse.svm import THRESHOLD, SVMDetector, dataset_hashes
 from bt_probe.collapse.training import confusion, fit, pipeline
 from bt_probe.files import atomic
 
 
 def leave_one_material_out(
-    data: Dataset, C: float, gamma: Any, seed: int = 0, threshold: float = THRESHOLD
+    data: Dataset,
+    C: float,
+    gamma: Any,
+    seed: int = 0,
+    threshold: float = THRESHOLD,
+    features: tuple[str, ...] = PAPER_FEATURES,
 ) -> list[dict]:
-    """Train on every material but one (fixed C, gamma), test on that one; one row each.
+    """Train on every material but one (fixed C, gamma, the given features), test on that
+    one; one row each, with the left-out material's edge probes counted apart.
 
     What a left-out material does is what the detector would do on a surface it has never
     seen; each row says so in words (`verdict`). `seed` is kept for the callers: the fit
     itself is deterministic.
     """
+    X = data.X[:, columns(features)]
+    edge = data.edge
     rows = []
     for m in sorted(set(data.materials.tolist())):
         out = data.materials == m
         if len(set(data.y[~out].tolist())) < 2:
             continue
-        det = SVMDetector(fit(pipeline(C, gamma), data.X[~out], data.y[~out]))
+        det = SVMDetector(fit(pipeline(C, gamma), X[~out], data.y[~out]), features=features)
         det.threshold = threshold
-        pred = det.predict(data.X[out])
+        pred = det.predict(X[out])
         y = data.y[out]
-        rows.append(
-            {
-                "material": m,
-                "probes": int(out.sum()),
-                "collapsed": int(y.sum()),
-                "accuracy": round(float(np.mean(pred == y)), 4),
-                "collapsed_detected": int(np.sum((y == 1) & (pred == 1))),
-                "collapsed_missed": int(np.sum((y == 1) & (pred == 0))),
-                "safe_false_alarms": int(np.sum((y == 0) & (pred == 1))),
-            }
-        )
-        rows[-1]["verdict"] = _verdict(rows[-1])
+        row = {"material": m, **_counts(y, pred)}
+        on_edge = edge[out]
+        row["edge"] = _counts(y[on_edge], pred[on_edge])
+        row["centred"] = _counts(y[~on_edge], pred[~on_edge])
+        walk = pred | data.gave_way[out]  # as a walk decides: the SVM, or the rule
+        row["with_rule"] = _counts(y, walk)
+        row["edge_with_rule"] = _counts(y[on_edge], walk[on_edge])
+        row["verdict"] = _verdict(row)
+        rows.append(row)
     return rows
+
+
+def _brief(c: dict[str, Any]) -> str:
+    """ "99.3 %, 2, 0": accuracy, collapses missed, false alarms."""
+    return f"{100 * c['accuracy']:.1f} %, {c['collapsed_missed']}, {c['safe_false_alarms']}"
+
+
+def _counts(y: np.ndarray, pred: np.ndarray) -> dict[str, Any]:
+    """Probes, collapses, accuracy, and what became of the collapses and the safe probes."""
+    return {
+        "probes": len(y),
+        "collapsed": int(y.sum()),
+        "accuracy": round(float(np.mean(pred == y)), 4) if len(y) else 1.0,
+        "collapsed_detected": int(np.sum((y == 1) & (pred == 1))),
+        "collapsed_missed": int(np.sum((y == 1) & (pred == 0))),
+        "safe_false_alarms": int(np.sum((y == 0) & (pred == 1))),
+    }
 
 
 def _verdict(r: dict) -> str:
@@ -70,15 +93,24 @@ def _verdict(r: dict) -> str:
 
 def lomo_markdown(rows: list[dict]) -> str:
     lines = [
-        "| left out | probes | collapsed | accuracy | collapses detected | missed "
-        "| false alarms on safe | what it does |",
-        "|---|---:|---:|---:|---:|---:|---:|---|",
+        "| left out | probes | collapsed | accuracy (centred probes) | collapses detected | missed "
+        "| false alarms on safe | edge probes: accuracy, missed, false alarms "
+        "| with the give-way rule: accuracy, missed, false alarms (edge probes) | what it does |",
+        "|---|---:|---:|---:|---:|---:|---:|---|---|---|",
     ]
     for r in rows:
+        e = r.get("edge") or {"probes": 0}
+        on_edge = f"{e['probes']}: {_brief(e)}" if e["probes"] else "none"
+        centred = f" ({100 * r['centred']['accuracy']:.1f} %)" if "centred" in r else ""
+        w, we = r.get("with_rule"), r.get("edge_with_rule")
+        with_rule = (
+            f"{_brief(w)} ({we['collapsed_missed']}, {we['safe_false_alarms']})" if w and we else ""
+        )
         lines.append(
             f"| {r['material']} | {r['probes']} | {r['collapsed']} | "
-            f"{100 * r['accuracy']:.1f} % | {r['collapsed_detected']} | "
+            f"{100 * r['accuracy']:.1f} %{centred} | {r['collapsed_detected']} | "
             f"{r['collapsed_missed']} | {r['safe_false_alarms']} | "
+            f"{on_edge} | {with_rule} | "
             f"{r.get('verdict') or _verdict(r)} |"
         )
     return "\n".join(lines) + "\n"
@@ -95,7 +127,7 @@ def evaluate_report(
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    pred = detector.predict(data.X)
+    pred = detector.predict(detector.select(data.X))
     conf = confusion(data.y, pred)
     cm = np.array(
         [
@@ -118,8 +150,8 @@ def evaluate_report(
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
-    pairs = ((0, 2), (0, 3))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    pairs = ((0, 2), (0, 3), (0, 4))
     mats = sorted(set(data.materials.tolist()))
     for ax, (a, b) in zip(axes, pairs, strict=True):
         for m in mats:
@@ -143,11 +175,15 @@ def evaluate_report(
     params = detector.card.get("params", {})
     C = float(params.get("C", detector.svc.C))
     gamma = params.get("gamma", detector.svc.gamma)
-    rows = leave_one_material_out(data, C, gamma, seed, detector.threshold)
+    rows = leave_one_material_out(data, C, gamma, seed, detector.threshold, detector.features)
     table = lomo_markdown(rows)
     p_lomo = out / "leave_one_material_out.md"
     atomic.write_text(p_lomo, table)
     acc = float(np.mean(pred == data.y))
+    edge = data.edge
+    on_edge = _counts(data.y[edge], pred[edge])
+    walk = pred | data.gave_way
+    with_rule = {"all": _counts(data.y, walk), "edge": _counts(data.y[edge], walk[edge])}
     trained = dataset_hashes(detector.card)
     summary = {
         "model_datasets_sha256": trained,
@@ -157,6 +193,9 @@ def evaluate_report(
         "accuracy": round(acc, 6),
         "confusion": conf,
         "threshold": detector.threshold,
+        "features": list(detector.features),
+        "edge_probes": on_edge,
+        "with_give_way_rule": with_rule,
         "leave_one_material_out": rows,
     }
     p_json = out / "evaluation.json"
@@ -169,6 +208,23 @@ def evaluate_report(
         + (" (one of the model's own datasets: includes its training split)" if same else "")
         + f"; collapses classed safe: {conf['true_collapsed_pred_safe']}, "
         f"safe classed collapsed: {conf['true_safe_pred_collapsed']}.",
+        "",
+        f"Features: {', '.join(detector.features)}. "
+        + (
+            f"Edge probes (the foot across a region's edge): {on_edge['probes']}, accuracy "
+            f"{100 * on_edge['accuracy']:.2f} %, {on_edge['collapsed_missed']} of "
+            f"{on_edge['collapsed']} collapses classed safe, {on_edge['safe_false_alarms']} "
+            "safe classed collapsed."
+            if on_edge["probes"]
+            else "No edge probes in this dataset."
+        ),
+        "",
+        "With the give-way rule (`bt_probe.collapse.give_way`, on each probe as sensed, its "
+        "noise declared), as a walk decides: accuracy "
+        f"{100 * with_rule['all']['accuracy']:.2f} %, "
+        f"{with_rule['all']['collapsed_missed']} collapses classed safe, "
+        f"{with_rule['all']['safe_false_alarms']} safe classed collapsed; on the edge probes "
+        f"{with_rule['edge']['collapsed_missed']} and {with_rule['edge']['safe_false_alarms']}.",
         "",
         "## Leave one material out (trained on the others, C and gamma fixed)",
         "",

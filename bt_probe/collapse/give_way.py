@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+from bt_probe.collapse.features import FALL_MIN_PEAK, FALL_SETTLE
 from bt_probe.collapse.profile import ProbeProfile
 
 #: The force fell below this fraction of its running peak: the ground under the foot gave way.
@@ -43,11 +44,11 @@ GIVE_WAY_MIN_PEAK = 5.0
 #: patch breaking 4 mm inside its edge, 8 %).
 PUSH_DROP_FRACTION = 0.05
 #: ... once the peak was at least this (N): a first touch wobbles by more.
-PUSH_DROP_MIN_PEAK = 10.0
+PUSH_DROP_MIN_PEAK = FALL_MIN_PEAK
 #: ... and once the foot had touched this long ago (s): a foot that lands at the spot speed
 #: (5 cm/s) bounces first (PyBullet, wood: a 5.4 % fall at 12.7 N two samples, 0.04 s, after
 #: the touch, which stopped a sound walk).
-PUSH_DROP_SETTLE = 0.1
+PUSH_DROP_SETTLE = FALL_SETTLE
 #: A fall counts only beyond this many standard deviations of a two-sample difference of the
 #: sensing noise (a Gaussian beyond 5 sigma: 3e-7 a sample).
 NOISE_Z = 5.0

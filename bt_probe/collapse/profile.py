@@ -39,8 +39,8 @@ class ProbeProfile:
         return max(self.force) if self.force else 0.0
 
     def features(self) -> np.ndarray:
-        """The detector's four features (`bt_probe.collapse.features`)."""
-        return features(self.force, self.displacement)
+        """Every feature of this probe, in `FEATURE_NAMES` order (`bt_probe.collapse.features`)."""
+        return features(self.force, self.displacement, self.time, self.hold_start)
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,9 @@ The model is a scikit-learn Pipeline: `StandardScaler`, then an RBF `SVC` whose 
 is turned into P(collapsed) by a sigmoid (Platt scaling) fitted on out-of-fold decisions,
 `CalibratedClassifierCV(SVC(...), method="sigmoid", ensemble=False)`: one SVC fitted on all
 the training data, as `SVC(probability=True)` did before scikit-learn 1.9 deprecated it (gone
-in 1.11; 1.9 names this as its replacement). It works on the four probe features
-(`bt_probe.collapse.features`); `bt_probe.collapse.training` makes it.
+in 1.11; 1.9 names this as its replacement). It works on one of the feature sets of
+`bt_probe.collapse.features` (the paper's four, or those and `give_way`), which its card names;
+`bt_probe.collapse.training` makes it.
 
 Files: the model is a skops file (`skops.io`, never pickle); the card is JSON beside it
 (`collapse_svm.skops` -> `collapse_svm.card.json`). `load` reads the file's schema first and
@@ -32,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_probe.collapse.features import N_FEATURES
+from bt_probe.collapse.features import FEATURE_NAMES, PAPER_FEATURES, columns
 from bt_probe.collapse.profile import Decision, ProbeProfile
 from bt_probe.errors import BtProbeError
 from bt_probe.files import atomic
@@ -96,13 +97,19 @@ class SVMDetector:
         *,
         loader: Callable[[], Any] | None = None,
         one_probe: _OneProbe | None = None,
+        features: tuple[str, ...] | None = None,
     ) -> None:
         """`model` is the fitted pipeline; or None with `loader` to load it when first needed
-        and `one_probe`, the decision's arithmetic from the model card, to decide before."""
+        and `one_probe`, the decision's arithmetic from the model card, to decide before.
+        `features` are the names of the features the model takes (default: the card's, else
+        as many of `FEATURE_NAMES` as the model takes, else the paper's four)."""
         self._model = model
         self._loader = loader
         self.threshold = threshold
         self.card = card or {}
+        #: the features the model takes, in its order
+        self.features = features or feature_names_of(self.card, model)
+        self._cols = columns(self.features)
         self.model_sha256: str | None = None
         if one_probe is not None:
             self._fast = one_probe
@@ -126,20 +133,25 @@ class SVMDetector:
         return svc_of(self.model)
 
     def probability(self, features: np.ndarray) -> np.ndarray:
-        """P(collapsed) for rows of features (n x 4)."""
-        return self.model.predict_proba(np.asarray(features, dtype=float).reshape(-1, N_FEATURES))[
-            :, self._col
-        ]
+        """P(collapsed) for rows of the model's features (n x len(self.features))."""
+        rows = np.asarray(features, dtype=float).reshape(-1, len(self.features))
+        return self.model.predict_proba(rows)[:, self._col]
+
+    def select(self, every: np.ndarray) -> np.ndarray:
+        """The model's features out of rows of every feature (`FEATURE_NAMES` order: a
+        dataset's X, a record's features)."""
+        return np.asarray(every, dtype=float).reshape(-1, len(FEATURE_NAMES))[:, self._cols]
 
     def predict(self, features: np.ndarray) -> np.ndarray:
         """1 (collapsed) or 0 for rows of features, by the same rule as `decide`."""
         return (self.probability(features) >= self.threshold).astype(int)
 
     def decide(self, profile: ProbeProfile) -> Decision:
-        f = profile.features()
+        every = profile.features()
+        f = every[self._cols]
         fast = self._fast
         p = fast.probability(f) if fast is not None else float(self.probability(f)[0])
-        return Decision(p >= self.threshold, tuple(float(v) for v in f), round(p, 6), self.name)
+        return Decision(p >= self.threshold, tuple(float(v) for v in every), round(p, 6), self.name)
 
     @functools.cached_property
     def _fast(self) -> _OneProbe | None:
@@ -209,7 +221,9 @@ class _OneProbe:
         }
 
     @classmethod
-    def from_card(cls, block: Any, model_sha256: str, where: Path) -> _OneProbe | None:
+    def from_card(
+        cls, block: Any, model_sha256: str, where: Path, n_features: int
+    ) -> _OneProbe | None:
         """The decision a card describes, if it describes the model file with that hash (None
         for another file, e.g. a card left beside a retrained model); ModelError naming the
         card and key when the block is malformed."""
@@ -229,10 +243,10 @@ class _OneProbe:
 
         if block.get("form") != cls.FORM:
             raise ModelError(f"{where}: decision.form: expected {cls.FORM!r}")
-        sv = numbers("support_vectors", (-1, N_FEATURES))
+        sv = numbers("support_vectors", (-1, n_features))
         return cls(
-            numbers("mean", (N_FEATURES,)),
-            numbers("scale", (N_FEATURES,)),
+            numbers("mean", (n_features,)),
+            numbers("scale", (n_features,)),
             sv,
             numbers("dual_coef", (len(sv),)),
             float(numbers("intercept", ())),
@@ -363,20 +377,47 @@ def load(path: str | Path | None = None, threshold: float | None = None) -> SVMD
             raise ModelError(f"{cpath}: not a model card (a JSON object)")
     if threshold is None:
         threshold = float(card.get("threshold", THRESHOLD))
-    one = _OneProbe.from_card(card.get("decision"), sha, cpath)
+    try:
+        names = feature_names_of(card, None) if card else None
+    except ModelError as e:
+        raise ModelError(f"{cpath}: {e}") from None
+    one = _OneProbe.from_card(card.get("decision"), sha, cpath, len(names)) if names else None
     if one is not None:
         detector = SVMDetector(
-            None, threshold, card, loader=lambda: _load_model(path), one_probe=one
+            None, threshold, card, loader=lambda: _load_model(path, names), one_probe=one
         )
     else:
-        detector = SVMDetector(_load_model(path), threshold, card)
+        detector = SVMDetector(_load_model(path, names), threshold, card)
     # which model file decided a run's probes goes into its record
     detector.model_sha256 = sha
     return detector
 
 
-def _load_model(path: Path) -> Any:
-    """The pipeline in a skops file: its types checked before anything is built."""
+def feature_names_of(card: dict, model: Any) -> tuple[str, ...]:
+    """The features a model takes: its card's "features", else as many of `FEATURE_NAMES`
+    as the fitted model takes (the sets are prefixes of it), else the paper's four.
+
+    Raises:
+        ModelError: the card names a feature that does not exist.
+    """
+    named = card.get("features")
+    if named is not None:
+        if not isinstance(named, list) or not all(isinstance(n, str) for n in named):
+            raise ModelError("features: not a list of feature names")
+        try:
+            columns(named)
+        except ValueError as e:
+            raise ModelError(f"features: {e}") from None
+        return tuple(named)
+    n = getattr(model, "n_features_in_", None)
+    return (
+        FEATURE_NAMES[:n] if isinstance(n, int) and 0 < n <= len(FEATURE_NAMES) else PAPER_FEATURES
+    )
+
+
+def _load_model(path: Path, features: tuple[str, ...] | None = None) -> Any:
+    """The pipeline in a skops file: its types checked before anything is built; it must
+    take `features` (None: any number of them)."""
     import skops.io as sio
 
     bad = sorted(file_types(path) - set(ALLOWED_TYPES))
@@ -388,11 +429,11 @@ def _load_model(path: Path) -> Any:
             model = sio.load(path, trusted=list(ALLOWED_TYPES))
     except Exception as e:  # skops raises many kinds on a damaged file
         raise ModelError(f"{path}: cannot load the model: {str(e).splitlines()[0]}") from None
-    _check_pipeline(path, model)
+    _check_pipeline(path, model, None if features is None else len(features))
     return model
 
 
-def _check_pipeline(path: Path, model: Any) -> None:
+def _check_pipeline(path: Path, model: Any, n_features: int | None = None) -> None:
     """Refuse anything but scaling + calibrated SVC (or the earlier SVC(probability=True))."""
     from sklearn.calibration import CalibratedClassifierCV
     from sklearn.pipeline import Pipeline
@@ -423,8 +464,11 @@ def _check_pipeline(path: Path, model: Any) -> None:
     if list(model.classes_) != [0, 1]:
         raise ModelError(f"{path}: the model's classes must be [0, 1]")
     svc = svc_of(model)
-    if getattr(svc, "n_features_in_", None) != N_FEATURES:
-        raise ModelError(f"{path}: the model takes {svc.n_features_in_} features, not 4")
+    n = getattr(svc, "n_features_in_", None)
+    if n_features is not None and n != n_features:
+        raise ModelError(f"{path}: the model takes {n} features, its card names {n_features}")
+    if n_features is None and not (isinstance(n, int) and 0 < n <= len(FEATURE_NAMES)):
+        raise ModelError(f"{path}: the model takes {n} features, not 4 or {len(FEATURE_NAMES)}")
 
 
 def dataset_hashes(card: dict) -> list[str]:

@@ -24,10 +24,11 @@ class ThresholdDetector:
         self.min_force = min_force
 
     def decide(self, profile: ProbeProfile) -> Decision:
-        fmax, d_at_max, d_end, f_end = profile.features()
+        every = profile.features()
+        fmax, d_at_max, d_end, f_end = every[:4]
         collapsed = bool(
             fmax < self.min_force
             or f_end < self.force_drop * fmax
             or d_end - d_at_max > self.sink_after_peak
         )
-        return Decision(collapsed, (fmax, d_at_max, d_end, f_end), None, self.name)
+        return Decision(collapsed, tuple(float(v) for v in every), None, self.name)

@@ -21,7 +21,13 @@ from typing import Any
 import numpy as np
 
 from bt_probe.collapse.dataset import Dataset
-from bt_probe.collapse.features import FEATURE_NAMES
+from bt_probe.collapse.features import (
+    DEFAULT_FEATURE_SET,
+    FEATURE_NAMES,
+    FEATURE_SETS,
+    FEATURE_UNITS,
+    columns,
+)
 from bt_probe.collapse.svm import CLASSES, THRESHOLD, ModelError, SVMDetector
 
 #: Grid searched for the RBF SVM (C, gamma); gamma "scale" is 1 / (n_features * var(X)).
@@ -130,9 +136,10 @@ def train(
     data: Dataset | Sequence[Dataset],
     seed: int = 0,
     param_grid: dict[str, list] | None = None,
+    feature_set: str = DEFAULT_FEATURE_SET,
 ) -> tuple[Any, dict]:
-    """Grid-search, fit and measure the SVM on `data` (one dataset or several); returns
-    (pipeline, card).
+    """Grid-search, fit and measure the SVM on `data` (one dataset or several), on the
+    features of `feature_set` (`FEATURE_SETS`); returns (pipeline, card).
 
     Several datasets are trained on together; the card keeps each one's hash and its own CV
     and held-out figures. The pipeline is fitted on the training split only, so the card's
@@ -143,15 +150,20 @@ def train(
     sets = [data] if isinstance(data, Dataset) else list(data)
     if not sets:
         raise ModelError("no dataset to train on")
-    names: list[str] = []
+    if feature_set not in FEATURE_SETS:
+        raise ModelError(f"unknown feature set {feature_set!r} (known: {', '.join(FEATURE_SETS)})")
+    names = FEATURE_SETS[feature_set]
+    cols = columns(names)
+    sources: list[str] = []
     for d in sets:
         name = source_name(d)
-        while name in names:
+        while name in sources:
             name += "+"
-        names.append(name)
-    X = np.vstack([d.X for d in sets])
+        sources.append(name)
+    X = np.vstack([d.X[:, cols] for d in sets])
     y = np.concatenate([d.y for d in sets])
     src = np.concatenate([np.full(len(d), k) for k, d in enumerate(sets)])
+    edge = np.concatenate([d.edge for d in sets])
     what = " + ".join(d.source for d in sets)
     if len(set(y.tolist())) < 2:
         raise ModelError(f"{what}: needs both collapsed and safe probes to train")
@@ -172,7 +184,7 @@ def train(
     per_src: list[list[float]] = [[] for _ in sets]
     cv_miss = 0
     for a, b in folds.split(X, strata):
-        m = SVMDetector(fit(pipeline(C, gamma), X[a], y[a]))
+        m = SVMDetector(fit(pipeline(C, gamma), X[a], y[a]), features=names)
         pred = m.predict(X[b])
         fold_acc.append(float(np.mean(pred == y[b])))
         cv_miss += int(np.sum((y[b] == 1) & (pred == 0)))
@@ -181,11 +193,13 @@ def train(
             per_src[k].append(float(np.mean(pred[sel] == y[b][sel])))
 
     model = fit(pipeline(C, gamma), X[tr], y[tr])
-    det = SVMDetector(model)
+    det = SVMDetector(model, features=names)
     pred = det.predict(X[te])
     held = {"fraction": TEST_SIZE, "stratified": True, **_scores(y[te], pred)}
+    held["centred"] = _scores(y[te][~edge[te]], pred[~edge[te]])
+    held["edge"] = _scores(y[te][edge[te]], pred[edge[te]])
     held["per_source"] = {
-        name: _scores(y[te][src[te] == k], pred[src[te] == k]) for k, name in enumerate(names)
+        name: _scores(y[te][src[te] == k], pred[src[te] == k]) for k, name in enumerate(sources)
     }
     card: dict[str, Any] = {
         "model": (
@@ -193,8 +207,9 @@ def train(
             f"method='sigmoid', cv={CALIBRATION_FOLDS}, ensemble=False))"
         ),
         "detector": "svm",
-        "features": list(FEATURE_NAMES),
-        "feature_units": ["N", "m", "m", "N"],
+        "features": list(names),
+        "feature_units": [FEATURE_UNITS[FEATURE_NAMES.index(n)] for n in names],
+        "feature_set": feature_set,
         "classes": list(CLASSES),
         "class_labels": {"0": CLASSES[0], "1": CLASSES[1]},
         "threshold": THRESHOLD,
@@ -217,12 +232,12 @@ def train(
                     "std": round(float(np.std(per_src[k])), 6),
                     "per_fold": [round(a, 6) for a in per_src[k]],
                 }
-                for k, name in enumerate(names)
+                for k, name in enumerate(sources)
             },
         },
         "held_out": held,
         "trained_on": f"training split ({len(tr)} of {len(y)} probes)",
-        "datasets": [_dataset_entry(n, d) for n, d in zip(names, sets, strict=True)],
+        "datasets": [_dataset_entry(n, d) for n, d in zip(sources, sets, strict=True)],
         "versions": versions(),
         "seed": seed,
     }

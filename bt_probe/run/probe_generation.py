@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections import OrderedDict
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,9 @@ from py_trees.common import Status
 from bt_probe.behaviours import probing
 from bt_probe.behaviours.base import Task, WalkBehaviour
 from bt_probe.behaviours.manoeuvres import Walker, on_ground
-from bt_probe.collapse.dataset import ProbeParams, ProbeRow
+from bt_probe.collapse.dataset import PROBE_REGION_SIZE, ProbeParams, ProbeRow
+from bt_probe.collapse.features import N_FEATURES
+from bt_probe.collapse.give_way import gave_way
 from bt_probe.collapse.profile import Detector, ProbeProfile
 from bt_probe.collapse.threshold import ThresholdDetector
 from bt_probe.errors import RunError
@@ -56,6 +59,10 @@ LEG = "FR"
 NEEDS = (Capability.GROUND_TRUTH, Capability.SNAPSHOT, Capability.REGION_MATERIAL)
 #: Ticks after which a probe that has not ended is a bug, not a data point.
 MAX_TICKS = 5000
+#: Posed worlds a prober keeps at most (PyBullet: about 30 MB each); the least recently used
+#: is closed first. `generate` runs probes grouped by where their region lies, so that each
+#: world is posed about once.
+MAX_WORLDS = 16
 #: The material a world is posed on for each kind of tile (collapsible or not), where a
 #: backend cannot change a tile's kind (any of the kind: the foot waits over it).
 POSE_MATERIALS = {True: "styrofoam", False: "wood"}
@@ -76,8 +83,14 @@ def scaled_material(base: Material, p: ProbeParams) -> Material:
 PROBED = "probed"
 
 
-def probe_testbed(point: np.ndarray, material: Material, materials: dict[str, Material]) -> Testbed:
-    """The flat testbed's platform with one region of `material` centred on `point`.
+def probe_testbed(
+    point: np.ndarray,
+    material: Material,
+    materials: dict[str, Material],
+    offset: tuple[float, float] = (0.0, 0.0),
+) -> Testbed:
+    """The flat testbed's platform with one region of `material` centred on `point` +
+    `offset` (an edge probe's region: `ProbeParams.region_dx`, `region_dy`).
 
     Only the region has `material`; the platform is the table's wood, whatever is probed.
     (Before the PyBullet dataset, a probe of wood scaled the platform's wood as well: the
@@ -95,10 +108,10 @@ def probe_testbed(point: np.ndarray, material: Material, materials: dict[str, Ma
         "region": [
             {
                 "name": material.name,
-                "x": float(point[0]),
-                "y": float(point[1]),
-                "size_x": 0.16,
-                "size_y": 0.16,
+                "x": float(point[0]) + offset[0],
+                "y": float(point[1]) + offset[1],
+                "size_x": PROBE_REGION_SIZE,
+                "size_y": PROBE_REGION_SIZE,
                 "material": PROBED,
             }
         ],
@@ -106,18 +119,24 @@ def probe_testbed(point: np.ndarray, material: Material, materials: dict[str, Ma
     return parse_testbed(Table(doc, Path(f"{doc['name']}.toml"), ""), mats)
 
 
-def noisy_features(profile: ProbeProfile, p: ProbeParams) -> tuple[float, float, float, float]:
-    """The four features of `profile` with N(0, noise_n) added to every force sample."""
-    if not profile.force:
-        return (0.0, 0.0, 0.0, 0.0)
+def sensed(profile: ProbeProfile, p: ProbeParams) -> ProbeProfile:
+    """`profile` as a robot with `p`'s noise senses it: N(0, noise_n) added to every force
+    sample (seeded by the probe), the noise declared."""
     rng = np.random.default_rng(p.noise_seed)
-    noisy = ProbeProfile(
-        list(profile.time),
-        list(np.asarray(profile.force) + rng.normal(0.0, p.noise_n, len(profile.force))),
-        list(profile.displacement),
+    return dataclasses.replace(
+        profile,
+        force=list(np.asarray(profile.force) + rng.normal(0.0, p.noise_n, len(profile.force))),
+        noise=p.noise_n,
     )
-    f = noisy.features()
-    return (float(f[0]), float(f[1]), float(f[2]), float(f[3]))
+
+
+def row_of(p: ProbeParams, collapsed: bool, profile: ProbeProfile) -> ProbeRow:
+    """The dataset row of a probe: every feature (`FEATURE_NAMES`) and the give-way rule's
+    verdict, both on the profile as sensed with the probe's noise."""
+    if not profile.force:
+        return ProbeRow(p, collapsed, (0.0,) * N_FEATURES, False)
+    noisy = sensed(profile, p)
+    return ProbeRow(p, collapsed, tuple(float(v) for v in noisy.features()), gave_way(noisy))
 
 
 class PoseOverProbe(WalkBehaviour):
@@ -233,9 +252,14 @@ class PosedWorld:
     """One world of `backend` with the robot posed over the probe point, and its snapshot."""
 
     def __init__(
-        self, backend: str, point_xy: np.ndarray, base: Material, materials: dict[str, Material]
+        self,
+        backend: str,
+        point_xy: np.ndarray,
+        base: Material,
+        materials: dict[str, Material],
+        offset: tuple[float, float] = (0.0, 0.0),
     ) -> None:
-        testbed = probe_testbed(point_xy, base, materials)
+        testbed = probe_testbed(point_xy, base, materials, offset)
         self.walk = runner.prepare(runner.RunSpec(testbed=testbed, backend=backend))
         self.robot = self.walk.robot
         self.backend = self.walk.backend
@@ -295,24 +319,31 @@ class Prober:
         self.speed = speed
         self.materials = materials or load_materials()
         self.point_xy = _probe_point()
-        self._worlds: dict[str, PosedWorld] = {}
+        self._worlds: OrderedDict[tuple[str, tuple[float, float]], PosedWorld] = OrderedDict()
         #: The posing material that probes of each kind (collapsible or not) start from.
         self._home: dict[bool, str] = {}
 
-    def world(self, pose_material: str) -> PosedWorld:
-        """The world posed over a tile of `pose_material`, posed on first use."""
-        if pose_material not in self._worlds:
-            base = self.materials[pose_material]
-            self._worlds[pose_material] = PosedWorld(
-                self.backend, self.point_xy, base, self.materials
-            )
-        return self._worlds[pose_material]
+    def world(self, pose_material: str, offset: tuple[float, float] = (0.0, 0.0)) -> PosedWorld:
+        """The world posed over a tile of `pose_material` centred `offset` from the probe
+        point, posed on first use."""
+        key = (pose_material, offset)
+        if key in self._worlds:
+            self._worlds.move_to_end(key)
+            return self._worlds[key]
+        if len(self._worlds) >= MAX_WORLDS:
+            _, oldest = self._worlds.popitem(last=False)
+            oldest.close()
+        base = self.materials[pose_material]
+        world = PosedWorld(self.backend, self.point_xy, base, self.materials, offset)
+        self._worlds[key] = world
+        return world
 
-    def world_for(self, material: Material) -> PosedWorld:
-        """A posed world restored to its snapshot, its tile given `material`."""
+    def world_for(self, material: Material, offset: tuple[float, float] = (0.0, 0.0)) -> PosedWorld:
+        """A posed world restored to its snapshot, its tile (centred `offset` from the probe
+        point) given `material`."""
         kind = material.collapsible
         for name in (self._home.get(kind, "wood"), POSE_MATERIALS[kind]):
-            w = self.world(name)
+            w = self.world(name, offset)
             w.restore()
             try:
                 w.backend.set_region_material(0, material)  # type: ignore[attr-defined]
@@ -325,7 +356,8 @@ class Prober:
     def push(self, p: ProbeParams) -> tuple[ProbeProfile, bool]:
         """Probe `p` from the posed state: the profile as measured (no noise added), and
         whether the region gave way."""
-        w = self.world_for(scaled_material(self.materials[p.material], p))
+        offset = (p.region_dx, p.region_dy)
+        w = self.world_for(scaled_material(self.materials[p.material], p), offset)
         profile = run_push(w.robot, w.index, w.point, p, self.speed)
         truth = ground_truth(w.backend)
         assert truth is not None
@@ -334,7 +366,7 @@ class Prober:
     def probe(self, p: ProbeParams) -> ProbeRow:
         """Probe `p`: its dataset row (noise on the force samples, label from ground truth)."""
         profile, collapsed = self.push(p)
-        return ProbeRow(p, collapsed, noisy_features(profile, p))
+        return row_of(p, collapsed, profile)
 
     def close(self) -> None:
         """Release every world this prober made."""
@@ -355,7 +387,12 @@ def probe_full(
     """One whole probe (posing included) on a fresh `backend` world for this probe, pushed at
     `speed` (None: the probe speed)."""
     backend_table.require(backend, Capability.GROUND_TRUTH, purpose="probe datasets")
-    testbed = probe_testbed(_probe_point(), scaled_material(materials[p.material], p), materials)
+    testbed = probe_testbed(
+        _probe_point(),
+        scaled_material(materials[p.material], p),
+        materials,
+        (p.region_dx, p.region_dy),
+    )
     walk = runner.prepare(runner.RunSpec(testbed=testbed, backend=backend))
     probe = FullProbe(LEG, p.target_force, ThresholdDetector(), speed)
     ticker = Ticker(probe, walk.robot)
@@ -366,7 +403,7 @@ def probe_full(
         walk.backend.close()
     if probe.profile is None or truth is None:
         raise RunError(f"{p.material}: {backend}: the probe did not finish")
-    return ProbeRow(p, bool(truth.collapses), noisy_features(probe.profile, p))
+    return row_of(p, bool(truth.collapses), probe.profile)
 
 
 #: Probes per task handed to a worker process: small enough for a smooth progress bar and an
@@ -404,7 +441,8 @@ def generate(
     probe speed); rows in plan order, the same for any engine.
 
     Every probe starts from the same posed state (`Prober`), so a row does not depend on
-    which probes ran before it in a worker: the plan is cut into chunks of `CHUNK` probes,
+    which probes ran before it in a worker: the plan, grouped by where each probe's region
+    lies (so that each posed world is made about once), is cut into chunks of `CHUNK` probes,
     the engine's workers (`workers` local processes, or the Dask cluster at `scheduler`;
     `bt_probe.run.engine`) take them as they come, and the rows are put back in plan order.
     `progress(k)` is called with the number of probes done so far. `fast=False` runs each
@@ -416,21 +454,37 @@ def generate(
         return list(_each(lambda p: probe_full(p, backend, materials, speed), plan, progress))
     backend_table.require(backend, *NEEDS, purpose="probe datasets")
     engine = EngineSpec(workers, scheduler)
+    # grouped by where the region lies (each posed world made about once), put back after
+    order = sorted(range(len(plan)), key=lambda i: (plan[i].region_dx, plan[i].region_dy))
+    grouped = [plan[i] for i in order]
     if not engine.distributed or len(plan) <= CHUNK:
         with Prober(backend, speed=speed) as prober:
-            return list(_each(prober.probe, plan, progress))
-    chunks = [plan[k : k + CHUNK] for k in range(0, len(plan), CHUNK)]
-    parts: list[list[ProbeRow] | None] = [None] * len(chunks)
-    done = 0
-    with Engine(engine) as eng:
-        for k, rows in eng.map(_chunk, [(backend, c, speed) for c in chunks]):
-            if isinstance(rows, TaskError):
-                raise RunError(f"probes {k * CHUNK}-{k * CHUNK + len(chunks[k]) - 1}: {rows}")
-            parts[k] = rows
-            done += len(chunks[k])
-            if progress is not None:
-                progress(done)
-    return [r for part in parts if part is not None for r in part]
+            done_rows = list(_each(prober.probe, grouped, progress))
+    else:
+        chunks = [grouped[k : k + CHUNK] for k in range(0, len(grouped), CHUNK)]
+        parts: list[list[ProbeRow] | None] = [None] * len(chunks)
+        done = 0
+        with Engine(engine) as eng:
+            for k, rows in eng.map(_chunk, [(backend, c, speed) for c in chunks]):
+                if isinstance(rows, TaskError):
+                    raise RunError(
+                        f"probes {_plan_numbers(order[k * CHUNK : (k + 1) * CHUNK])}: {rows}"
+                    )
+                parts[k] = rows
+                done += len(chunks[k])
+                if progress is not None:
+                    progress(done)
+        done_rows = [r for part in parts if part is not None for r in part]
+    out: list[ProbeRow | None] = [None] * len(plan)
+    for i, row in zip(order, done_rows, strict=True):
+        out[i] = row
+    return [r for r in out if r is not None]
+
+
+def _plan_numbers(indices: list[int]) -> str:
+    """Plan positions for an error line: "3, 17, 40" (at most five, then how many more)."""
+    shown = ", ".join(str(i) for i in sorted(indices)[:5])
+    return shown + (f" and {len(indices) - 5} more" if len(indices) > 5 else "")
 
 
 def _each(

@@ -32,8 +32,9 @@ def spot_words(behind_m: float, point: str = "its point") -> str:
 class ProbeRecord:
     """One probe: where and when, how hard, what the detector saw and decided.
 
-    Positions in m (world), times in s (backend clock), forces in N; `features` are the
-    detector's four features (`bt_probe.collapse.features`), empty when nothing was pushed.
+    Positions in m (world), times in s (backend clock), forces in N; `features` are every
+    feature of the push (`bt_probe.collapse.features.FEATURE_NAMES`: the paper's four, then
+    give_way), whichever the detector used; empty when nothing was pushed.
     """
 
     leg: str

@@ -160,11 +160,13 @@ def _probe_table(run: RunView) -> str:
         "<tr><th>#</th><th class=l>leg</th><th class=l>foothold</th><th>behind P (cm)</th>"
         "<th>x (m)</th><th>y (m)</th><th>t (s)</th><th>target (N)</th><th>max force (N)</th>"
         "<th>disp at max (mm)</th><th>end disp (mm)</th><th>end force (N)</th>"
-        "<th class=l>decision</th><th class=l>detector</th><th>p(collapse)</th></tr>"
+        "<th>give way (%)</th><th class=l>decision</th><th class=l>detector</th>"
+        "<th>p(collapse)</th></tr>"
     )
     rows = []
     for i, p in enumerate(run.record["probes"], start=1):
-        f = p["features"]
+        f = list(p["features"]) or [math.nan] * 4  # empty: nothing was pushed
+        give_way = f"{100 * f[4]:.1f}" if len(f) > 4 else ""  # records before give_way: four
         prob = "" if p.get("probability") is None else f"{p['probability']:.3f}"
         colour = OUTCOME_COLOURS.get(p["outcome"], "#888")
         rows.append(
@@ -173,10 +175,11 @@ def _probe_table(run: RunView) -> str:
             f"<td>{100 * (p.get('behind_m') or 0.0):.1f}</td><td>{p['x']:.3f}</td>"
             f"<td>{p['y']:.3f}</td><td>{p['t_start']:.2f}</td><td>{p['target_force_n']:.1f}</td>"
             f"<td>{f[0]:.1f}</td><td>{1000 * f[1]:.1f}</td><td>{1000 * f[2]:.1f}</td>"
-            f"<td>{f[3]:.1f}</td><td class=l style='color:{colour}'><b>{e(p['outcome'])}</b></td>"
+            f"<td>{f[3]:.1f}</td><td>{give_way}</td>"
+            f"<td class=l style='color:{colour}'><b>{e(p['outcome'])}</b></td>"
             f"<td class=l>{e(p.get('detector') or '')}</td><td>{prob}</td></tr>"
         )
-    body = "".join(rows) or "<tr><td colspan=15 class=l>no probes</td></tr>"
+    body = "".join(rows) or "<tr><td colspan=16 class=l>no probes</td></tr>"
     return f'<table id="probes"><thead>{head}</thead><tbody>{body}</tbody></table>'
 
 
