@@ -70,7 +70,7 @@ PY_TREES_LOW_SKIP := \
 	tests/test_force_model.py tests/test_geometry.py tests/test_gravity_comp.py \
 	tests/test_kinematics.py tests/test_leg_kernels.py tests/test_motion.py tests/test_posing.py \
 	tests/test_posing_kernel.py tests/test_robot_model.py tests/test_testbed.py \
-	tests/test_urdf.py tests/test_foot_contact.py tests/test_collapse_svm.py \
+	tests/test_urdf.py tests/test_foot_contact.py tests/test_collapse_svm.py tests/test_partial_support.py \
 	tests/test_pybullet_backend.py tests/test_dxl_emulator.py tests/test_dxl_physics.py \
 	tests/test_servo_backend.py tests/test_hil.py \
 	tests/test_groot2.py::test_a_client_polls_a_walk_on_the_servo_backend \

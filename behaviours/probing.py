@@ -174,8 +174,9 @@ def decide(detector: Detector, profile: ProbeProfile, force: float, min_fraction
     (it levelled off: the leg or the body gave out first) has not tested the foothold for the
     load it would carry: outcome "untested"."""
     decision = detector.decide(profile)
-    if not decision.collapsed and profile.contact_z is None:
-        # down to the probe depth without touching: a hole (a patch that gave way before)
+    if profile.contact_z is None:
+        # down to the probe depth without touching: a hole (a patch that gave way before),
+        # whatever the detector makes of a push with no samples
         decision = replace(decision, collapsed=True, detector=f"{decision.detector}+no-ground")
     elif not decision.collapsed and gave_way(profile):
         decision = replace(decision, collapsed=True, detector=f"{decision.detector}+give-way")

@@ -123,8 +123,9 @@ def test_the_shipped_datasets_hold_edge_probes_and_a_walk_decides_them(name, shi
 def test_a_push_caught_by_an_edge_on_pybullet_is_decided_collapsed(shipped) -> None:
     """A styrofoam tile under the foot's back 30 mm, the wood beside it under the rest: the
     tile breaks at about 11 N and the foot comes to rest on the wood, so the push ends
-    carrying nearly its peak, as a sound push does. give_way sees the fall, the give-way
-    rule too, and the shipped SVM calls it collapsed from its low peak alone."""
+    carrying nearly its peak, as a sound push does. give_way sees the fall, and a walk
+    decides it collapsed by the give-way rule."""
+    from bt_probe.behaviours.probing import decide
     from bt_probe.run.probe_generation import Prober
 
     p = dataclasses.replace(
@@ -144,7 +145,11 @@ def test_a_push_caught_by_an_edge_on_pybullet_is_decided_collapsed(shipped) -> N
     assert collapsed
     assert f_end > 0.8 * fmax  # caught: the end force is that of a held push
     assert fall > 0.3 and gave_way(profile)
-    assert shipped.decide(profile).collapsed
+    # the rule's to decide: the SVM is not taught such pushes (`training.svm_rows`), and a
+    # walk decides by both
+    assert not shipped.decide(profile).collapsed
+    verdict = decide(shipped, profile, p.target_force, 0.5)
+    assert verdict.outcome == "collapsed" and verdict.decision.detector == "svm+give-way"
 
 
 def test_a_model_with_give_way_trains_loads_and_decides(tmp_path) -> None:
@@ -155,6 +160,7 @@ def test_a_model_with_give_way_trains_loads_and_decides(tmp_path) -> None:
         y=data.y[::6],
         materials=data.materials[::6],
         params={k: v[::6] for k, v in data.params.items()},
+        gave_way=data.gave_way[::6],
     )
     grid = {"svc__C": [10.0], "svc__gamma": ["scale"]}
     model, card = training.train(small, seed=0, param_grid=grid, feature_set="partial")
@@ -177,3 +183,23 @@ def test_a_model_with_give_way_trains_loads_and_decides(tmp_path) -> None:
         cs.load(path)
     with pytest.raises(cs.ModelError, match="unknown feature set"):
         training.train(small, feature_set="nine")
+
+
+def test_the_svm_is_not_taught_the_edge_pushes_the_rule_decides(shipped) -> None:
+    """An edge push the give-way rule sees give way is the rule's: taught to the SVM, such
+    pushes (caught by the wood at a fraction of their target) made a push that merely
+    levelled off short read as a collapse (`test_behaviours`: ...levels_off_short_untested)."""
+    from bt_probe.collapse.training import svm_rows
+
+    left = 0
+    for name in ("probes.csv", "probes_pybullet.csv"):
+        data = read_dataset(data_dir("probes") / name)
+        rows = svm_rows(data)
+        assert rows[~data.edge].all()  # every centred probe is taught
+        assert not rows[data.edge & (data.gave_way == 1)].any()
+        assert rows[data.edge & (data.gave_way == 0)].all()
+        left += int((~rows).sum())
+    assert shipped.card["left_to_the_give_way_rule"]["probes"] == left > 100
+    # a push that levels off at 6 N on sound ground, as the walk's test robot makes it
+    short = np.array([[6.0, 0.0011, 0.0011, 6.0, 0.0]])
+    assert shipped.probability(shipped.select(short))[0] < 0.2

@@ -13,7 +13,7 @@ import numpy as np
 from bt_probe.collapse.dataset import Dataset
 from bt_probe.collapse.features import FEATURE_NAMES, PAPER_FEATURES, columns
 from bt_probe.collapse.svm import THRESHOLD, SVMDetector, dataset_hashes
-from bt_probe.collapse.training import confusion, fit, pipeline
+from bt_probe.collapse.training import confusion, fit, pipeline, svm_rows
 from bt_probe.files import atomic
 
 
@@ -25,8 +25,9 @@ def leave_one_material_out(
     threshold: float = THRESHOLD,
     features: tuple[str, ...] = PAPER_FEATURES,
 ) -> list[dict]:
-    """Train on every material but one (fixed C, gamma, the given features), test on that
-    one; one row each, with the left-out material's edge probes counted apart.
+    """Train on every material but one (fixed C, gamma, the given features; the rows
+    `training.svm_rows` keeps), test on all of that one; one row each, with the left-out
+    material's edge probes counted apart, and the SVM with the give-way rule beside it.
 
     What a left-out material does is what the detector would do on a surface it has never
     seen; each row says so in words (`verdict`). `seed` is kept for the callers: the fit
@@ -34,12 +35,14 @@ def leave_one_material_out(
     """
     X = data.X[:, columns(features)]
     edge = data.edge
+    asked = svm_rows(data)
     rows = []
     for m in sorted(set(data.materials.tolist())):
         out = data.materials == m
-        if len(set(data.y[~out].tolist())) < 2:
+        train = ~out & asked
+        if len(set(data.y[train].tolist())) < 2:
             continue
-        det = SVMDetector(fit(pipeline(C, gamma), X[~out], data.y[~out]), features=features)
+        det = SVMDetector(fit(pipeline(C, gamma), X[train], data.y[train]), features=features)
         det.threshold = threshold
         pred = det.predict(X[out])
         y = data.y[out]

@@ -132,6 +132,20 @@ def _scores(y: np.ndarray, pred: np.ndarray) -> dict:
     }
 
 
+def svm_rows(data: Dataset) -> np.ndarray:
+    """The rows of `data` an SVM is trained on: all but the edge probes that the give-way
+    rule decides.
+
+    A walk decides a push by the SVM and then by the rule (`probing.decide`). An edge push
+    that the rule sees give way, caught by the wood at a fraction of its target force, is
+    the rule's to decide. Taught to the SVM, such pushes make a push that merely levelled
+    off short (the leg gave out, nothing broke) read as a collapse, where the walk calls it
+    untested. Centred probes are all kept, so the SVM alone still decides whole collapses as
+    the paper's does.
+    """
+    return ~(data.edge & (data.gave_way == 1))
+
+
 def train(
     data: Dataset | Sequence[Dataset],
     seed: int = 0,
@@ -160,10 +174,12 @@ def train(
         while name in sources:
             name += "+"
         sources.append(name)
-    X = np.vstack([d.X[:, cols] for d in sets])
-    y = np.concatenate([d.y for d in sets])
-    src = np.concatenate([np.full(len(d), k) for k, d in enumerate(sets)])
-    edge = np.concatenate([d.edge for d in sets])
+    asked = [svm_rows(d) for d in sets]
+    X = np.vstack([d.X[a][:, cols] for d, a in zip(sets, asked, strict=True)])
+    y = np.concatenate([d.y[a] for d, a in zip(sets, asked, strict=True)])
+    src = np.concatenate([np.full(int(a.sum()), k) for k, a in enumerate(asked)])
+    edge = np.concatenate([d.edge[a] for d, a in zip(sets, asked, strict=True)])
+    left_to_rule = sum(int((~a).sum()) for a in asked)
     what = " + ".join(d.source for d in sets)
     if len(set(y.tolist())) < 2:
         raise ModelError(f"{what}: needs both collapsed and safe probes to train")
@@ -237,6 +253,11 @@ def train(
         },
         "held_out": held,
         "trained_on": f"training split ({len(tr)} of {len(y)} probes)",
+        "left_to_the_give_way_rule": {
+            "probes": left_to_rule,
+            "why": "edge probes the give-way rule decides (a walk asks the SVM only about "
+            "what the rule lets through)",
+        },
         "datasets": [_dataset_entry(n, d) for n, d in zip(sources, sets, strict=True)],
         "versions": versions(),
         "seed": seed,
